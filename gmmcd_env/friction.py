@@ -1,0 +1,132 @@
+"""Joint friction: the classical curve of Eq. (13), and the dynamic model the plant applies.
+
+The plant's friction is a Stribeck curve with frictional memory (Hess and Soom, 1990) and
+direction-dependent levels, applied as a constraint:
+
+- Stiction really holds. The breakaway/sliding level ``g`` is the maximum torque of a velocity
+  constraint (PyBullet's joint motor with target velocity 0) that the physics engine solves
+  implicitly at every physics step: a joint at rest stays exactly at rest while the other torques
+  on it stay below ``g``, and a sliding joint feels exactly ``g`` against its motion.
+- Frictional memory: the level follows the velocity through a first-order lag of time constant
+  ``memory_time``, ``g = f_c + (f_s - f_c) exp(-|v_m / v_s|)`` with ``dv_m/dt = (v - v_m) / T``. A
+  joint breaking away still feels near-static friction for a few ms while a joint slowing down feels
+  the lower sliding level: friction differs accelerating and decelerating and the friction-velocity
+  curve shows hysteresis.
+- Direction offsets: positive and negative rotation have their own static and Coulomb levels.
+- Viscous friction ``f_v v`` is an explicit torque.
+
+At constant velocity the memory settles and the torque equals Eq. (13) exactly. No library offers
+such a joint model, hence this hand-written one; it runs once per control step on plain floats
+(several times faster than numpy for four joints).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+# Nominal, bench-measured values of the paper (Section IV-A).
+NOMINAL_STATIC = 0.52  # Nm
+NOMINAL_COULOMB = 0.14  # Nm
+NOMINAL_VISCOUS = 0.002  # Nm / (rad/s)
+NOMINAL_STRIBECK_VELOCITY = 0.01  # rad/s (assumed by the paper)
+NOMINAL_MEMORY_TIME = 0.01  # s, frictional memory of lubricated gear contacts (order of 10 ms)
+REST_VELOCITY = 1e-4  # rad/s: slower than this a joint counts as sticking (direction undecided)
+
+
+@dataclass(frozen=True)
+class StribeckParams:
+    """Parameters of the classical friction curve, Eq. (13)."""
+
+    static: float = NOMINAL_STATIC
+    coulomb: float = NOMINAL_COULOMB
+    viscous: float = NOMINAL_VISCOUS
+    stribeck_velocity: float = NOMINAL_STRIBECK_VELOCITY
+
+
+NOMINAL_FRICTION = StribeckParams()
+
+
+def stribeck_torque(qd: np.ndarray, params: StribeckParams = NOMINAL_FRICTION) -> np.ndarray:
+    """Friction torque of Eq. (13) at joint velocity ``qd`` (sgn(0) = 0), opposing the motion."""
+    qd = np.asarray(qd, dtype=float)
+    level = params.coulomb + (params.static - params.coulomb) * np.exp(-np.abs(qd / params.stribeck_velocity))
+    return level * np.sign(qd) + params.viscous * qd
+
+
+@dataclass(frozen=True)
+class JointFrictionParams:
+    """One joint's friction; ``*_pos`` / ``*_neg`` apply to positive / negative rotation."""
+
+    static_pos: float = NOMINAL_STATIC
+    static_neg: float = NOMINAL_STATIC
+    coulomb_pos: float = NOMINAL_COULOMB
+    coulomb_neg: float = NOMINAL_COULOMB
+    viscous: float = NOMINAL_VISCOUS
+    stribeck_velocity: float = NOMINAL_STRIBECK_VELOCITY
+    memory_time: float = NOMINAL_MEMORY_TIME
+
+    def __post_init__(self) -> None:
+        for name in ("static_pos", "static_neg", "coulomb_pos", "coulomb_neg", "stribeck_velocity"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"JointFrictionParams.{name} must be > 0, got {getattr(self, name)}")
+        if self.viscous < 0 or self.memory_time < 0:
+            raise ValueError("JointFrictionParams.viscous and .memory_time must be >= 0")
+        if self.static_pos < self.coulomb_pos or self.static_neg < self.coulomb_neg:
+            raise ValueError("JointFrictionParams: static friction must be >= Coulomb friction in each direction")
+
+    @classmethod
+    def from_stribeck(cls, params: StribeckParams, memory_time: float = NOMINAL_MEMORY_TIME) -> JointFrictionParams:
+        """A direction-symmetric joint whose steady state is the curve ``params``."""
+        return cls(params.static, params.static, params.coulomb, params.coulomb, params.viscous,
+                   params.stribeck_velocity, memory_time)
+
+    def steady_state(self, qd: np.ndarray) -> np.ndarray:
+        """Friction torque at constant velocity ``qd``: Eq. (13) with this direction's levels."""
+        qd = np.asarray(qd, dtype=float)
+        pos = stribeck_torque(qd, StribeckParams(self.static_pos, self.coulomb_pos, self.viscous, self.stribeck_velocity))
+        neg = stribeck_torque(qd, StribeckParams(self.static_neg, self.coulomb_neg, self.viscous, self.stribeck_velocity))
+        return np.where(qd >= 0, pos, neg)
+
+    def scaled(self, **factors: float) -> JointFrictionParams:
+        """A copy with some fields multiplied by the given factors."""
+        return replace(self, **{k: getattr(self, k) * f for k, f in factors.items()})
+
+
+class JointFriction:
+    """Friction of several joints, updated once per control step of length ``dt``."""
+
+    def __init__(self, params: tuple[JointFrictionParams, ...], dt: float):
+        self.params = tuple(params)
+        # Per joint: Coulomb and static-minus-Coulomb for each direction, 1/v_s, viscous, memory weight.
+        self._c = [
+            (p.coulomb_pos, p.static_pos - p.coulomb_pos, p.coulomb_neg, p.static_neg - p.coulomb_neg,
+             1.0 / p.stribeck_velocity, p.viscous, 1.0 - math.exp(-dt / p.memory_time) if p.memory_time > 0 else 1.0)
+            for p in self.params
+        ]
+        self.memory = [0.0] * len(self.params)
+
+    def reset(self) -> None:
+        """At rest for a long time: the memory holds zero velocity."""
+        self.memory = [0.0] * len(self.params)
+
+    def step(self, qd: list[float]) -> tuple[list[float], list[float]]:
+        """Advance the memory to velocities ``qd``; return the constraint levels (Nm, >= 0) that
+        stiction and sliding friction may reach, and the viscous torques (Nm, opposing ``qd``)."""
+        levels, viscous, memory = [], [], []
+        exp = math.exp
+        for (fc_p, ds_p, fc_n, ds_n, inv_vs, fv, weight), vm, v in zip(self._c, self.memory, qd):
+            vm += weight * (v - vm)
+            decay = exp(-abs(vm) * inv_vs)
+            if v > REST_VELOCITY:
+                levels.append(fc_p + ds_p * decay)
+            elif v < -REST_VELOCITY:
+                levels.append(fc_n + ds_n * decay)
+            else:  # at rest the direction of breakaway is not known yet: the mean of both
+                levels.append(0.5 * (fc_p + fc_n + (ds_p + ds_n) * decay))
+            viscous.append(-fv * v)
+            memory.append(vm)
+        self.memory = memory
+        return levels, viscous

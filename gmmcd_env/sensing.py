@@ -1,0 +1,95 @@
+"""What the controller can measure: a motor-side encoder behind gearbox backlash, and a velocity
+estimated by differentiating it at the control rate and low-pass filtering (no torque sensor).
+
+Plain floats throughout: for four joints they are several times faster than numpy, and all of
+this runs every control step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scipy.signal import butter
+
+ENCODER_RESOLUTION = math.radians(0.1)  # rad at the joint (motor encoder through the 10:1 gear)
+
+
+@dataclass(frozen=True)
+class SensingConfig:
+    """Encoder, backlash and velocity-filter settings."""
+
+    resolution: float = ENCODER_RESOLUTION  # rad
+    filter_cutoff_hz: float = 40.0
+    filter_order: int = 2  # Butterworth
+    backlash_switch_torque: float = 0.05  # Nm of transmitted torque needed to cross the gap
+
+
+class Backlash:
+    """Gearbox play seen from the motor side.
+
+    The motor rests against whichever gear flank the transmitted torque presses on, so the
+    motor-side angle is the link angle plus or minus half the play. The motor's inertia is small
+    against the link's, so it crosses the gap within one control step when the torque reverses
+    beyond a small switching torque (which stands for the motor-side drag).
+    """
+
+    def __init__(self, play: list[float], switch_torque: float):
+        self.half_play = [0.5 * float(b) for b in play]
+        self.switch_torque = float(switch_torque)
+        self.flank = [1.0] * len(self.half_play)
+
+    def reset(self, torque: list[float]) -> None:
+        self.flank = [-1.0 if t < 0 else 1.0 for t in torque]
+
+    def motor_angle(self, q_link: list[float], torque: list[float]) -> list[float]:
+        """Motor-side angle given the link angle and the torque the gearbox transmits."""
+        s = self.switch_torque
+        self.flank = [1.0 if t > s else -1.0 if t < -s else f for t, f in zip(torque, self.flank)]
+        return [q + f * h for q, f, h in zip(q_link, self.flank, self.half_play)]
+
+
+def quantize(q: list[float], resolution: float) -> list[float]:
+    """Encoder reading: each angle rounded to whole counts."""
+    inv = 1.0 / resolution
+    return [round(x * inv) * resolution for x in q]
+
+
+class VelocityEstimator:
+    """Finite difference at the control rate, then an online Butterworth low-pass.
+
+    scipy designs the filter (second-order sections); the per-sample update is written out
+    (transposed direct form II) because ``scipy.signal.lfilter`` costs tens of microseconds per
+    call, too much at 500 Hz.
+    """
+
+    def __init__(self, n: int, dt: float, cutoff_hz: float = 40.0, order: int = 2):
+        self.dt, self.n = float(dt), n
+        self.sos = butter(order, cutoff_hz, fs=1.0 / dt, output="sos")
+        self._sections = [tuple(float(c) for c in (b0, b1, b2, a1, a2)) for b0, b1, b2, _, a1, a2 in self.sos]
+        self.reset([0.0] * n)
+
+    def reset(self, q: list[float], qd: list[float] | None = None) -> None:
+        """Start at angle ``q`` in steady state at velocity ``qd`` (default at rest)."""
+        self.previous = list(q)
+        x = [0.0] * self.n if qd is None else list(qd)
+        self.state = []  # per section, per joint: [s1, s2]
+        for b0, b1, b2, a1, a2 in self._sections:
+            gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
+            self.state.append([[gain * xi - b0 * xi, b2 * xi - a2 * gain * xi] for xi in x])
+            x = [gain * xi for xi in x]
+
+    def update(self, q: list[float]) -> list[float]:
+        """Velocity estimate after measuring angle ``q``."""
+        inv_dt = 1.0 / self.dt
+        x = [(a - b) * inv_dt for a, b in zip(q, self.previous)]
+        self.previous = q
+        for (b0, b1, b2, a1, a2), states in zip(self._sections, self.state):
+            y = []
+            for xi, s in zip(x, states):
+                yi = b0 * xi + s[0]
+                s[0] = b1 * xi - a1 * yi + s[1]
+                s[1] = b2 * xi - a2 * yi
+                y.append(yi)
+            x = y
+        return x
