@@ -3,19 +3,14 @@
 ``import gmmcd_env`` registers ``gmmcd_env/LowCostArm-v0``.
 """
 
-from gymnasium.envs.registration import register
-
 from gmmcd_env.arm import URDF_PATH
 from gmmcd_env.as_built import AsBuiltArm, sample_as_built
 from gmmcd_env.controller import ControllerGains
 from gmmcd_env.env import LowCostArmEnv
 from gmmcd_env.fidelity import Fidelity
 from gmmcd_env.pushes import PushConfig
+from gmmcd_env.registration import ENV_ID
 from gmmcd_env.trajectories import TestMotionConfig
-
-ENV_ID = "gmmcd_env/LowCostArm-v0"
-
-register(id=ENV_ID, entry_point="gmmcd_env.env:LowCostArmEnv", disable_env_checker=False)
 
 __all__ = ["ENV_ID", "URDF_PATH", "AsBuiltArm", "ControllerGains", "Fidelity", "LowCostArmEnv", "PushConfig",
            "TestMotionConfig", "collect", "sample_as_built"]

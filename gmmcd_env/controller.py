@@ -15,20 +15,29 @@ import numpy as np
 class ControllerGains:
     """Closed-loop error dynamics per joint: natural frequency (rad/s) and damping ratio.
 
-    25 rad/s (4 Hz) stays well below the 25 Hz current loop and the 40 Hz velocity filter, which
-    the nominal model does not know about, and well above the 0.5 Hz reference motion.
+    The 25 Hz current loop, the 40 Hz velocity filter and the sample delay, none of which the
+    nominal model knows, make the loop oscillate above about 60-70 rad/s on this arm (see
+    ``benchmarks/controller_gains.py``). Joints 1 and 2 carry most of the arm's inertia, so velocity
+    quantisation noise (times K_d M) limits them first: 25 rad/s. Joints 3 and 4 are light and
+    friction-dominated (0.52 Nm stiction against inertias of a few 1e-3 kg m^2): they get 50 and
+    40 rad/s so that stiction costs them less tracking.
     """
 
-    natural_frequency: float = 25.0
+    natural_frequency: tuple[float, ...] = (25.0, 25.0, 50.0, 40.0)
     damping_ratio: float = 1.0
 
-    @property
-    def kp(self) -> float:
-        return self.natural_frequency**2
+    def __post_init__(self) -> None:
+        wn = np.atleast_1d(np.asarray(self.natural_frequency, dtype=float))
+        if np.any(~np.isfinite(wn)) or np.any(wn <= 0) or not (np.isfinite(self.damping_ratio) and self.damping_ratio > 0):
+            raise ValueError("ControllerGains: natural frequencies and damping ratio must be positive")
 
     @property
-    def kd(self) -> float:
-        return 2.0 * self.damping_ratio * self.natural_frequency
+    def kp(self) -> np.ndarray:
+        return np.asarray(self.natural_frequency, dtype=float) ** 2
+
+    @property
+    def kd(self) -> np.ndarray:
+        return 2.0 * self.damping_ratio * np.asarray(self.natural_frequency, dtype=float)
 
 
 class ComputedTorqueController:
@@ -40,11 +49,10 @@ class ComputedTorqueController:
 
     def prepare(self, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray) -> None:
         """Take a reference (steps x n arrays) to track."""
-        g = self.gains
-        self._feedforward = qdd_ref + g.kd * qd_ref + g.kp * q_ref
+        self._kp, self._kd = self.gains.kp, self.gains.kd
+        self._feedforward = qdd_ref + self._kd * qd_ref + self._kp * q_ref
 
     def torque(self, k: int, q: np.ndarray, qd: np.ndarray, mass: np.ndarray, coriolis: np.ndarray,
                gravity: np.ndarray) -> np.ndarray:
         """Torque command at reference sample ``k`` for the measured state, given M, C, g there."""
-        g = self.gains
-        return mass @ (self._feedforward[k] - g.kd * qd - g.kp * q) + coriolis @ qd + gravity
+        return mass @ (self._feedforward[k] - self._kd * qd - self._kp * q) + coriolis @ qd + gravity

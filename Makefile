@@ -1,0 +1,29 @@
+# Two entry points for a fresh clone: `make demo` (the main job) and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: setup demo test lint clean
+
+setup: $(VENV)/.installed
+
+# torch==2.13.0 first: it is the CPU build this machine has on disk; any other torch request would
+# download a multi-GB CUDA build when stable-baselines3 pulls torch in.
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e ".[dev,plots,rl,minari]"
+	touch $@
+
+demo: setup
+	$(BIN)/gmmcd demo
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+lint: setup
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) *.egg-info .pytest_cache

@@ -1,0 +1,170 @@
+"""The ``gmmcd`` command line: demo rollouts, datasets and figures."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gmmcd_env.registration import ENV_ID
+
+
+def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+    """The environment's keyword arguments as command-line options."""
+    g = parser.add_argument_group("environment")
+    g.add_argument("--trajectory", choices=["test", "excitation"], default="test")
+    g.add_argument("--no-pushes", action="store_true", help="collision-free runs (for fitting detectors)")
+    g.add_argument("--arm-seed", type=int, default=0, help="which as-built arm")
+    g.add_argument("--model-error-scale", type=float, default=1.0)
+    g.add_argument("--fidelity", choices=["low_cost", "ideal"], default="low_cost")
+    g.add_argument("--episode-seconds", type=float, default=60.0)
+    g.add_argument("--physics-substeps", type=int, default=None)
+    g.add_argument("--excitation-seed", type=int, default=0)
+
+
+def env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments for ``gymnasium.make`` from parsed options."""
+    kwargs = {"trajectory": args.trajectory, "pushes": not args.no_pushes, "arm_seed": args.arm_seed,
+              "model_error_scale": args.model_error_scale, "fidelity": args.fidelity,
+              "episode_seconds": args.episode_seconds, "excitation_seed": args.excitation_seed}
+    if args.physics_substeps is not None:
+        kwargs["physics_substeps"] = args.physics_substeps
+    return kwargs
+
+
+def _row(label: str, values: np.ndarray, fmt: str = "{:8.3f}") -> str:
+    return f"  {label:34s}" + "".join(fmt.format(v) for v in values)
+
+
+def demo(args: argparse.Namespace) -> int:
+    """A short rollout, reported: the arm, the pushes, and how the observer residual followed them."""
+    import gymnasium as gym
+
+    kwargs = env_kwargs(args)
+    env = gym.make(ENV_ID, **kwargs)
+    env.reset(seed=args.seed)
+    base = env.unwrapped
+    steps = base.episode_steps
+    rec = {k: np.empty((steps, 4)) for k in ("residual", "tau_ext", "q_true", "q_ref")}
+    f_ext = np.empty(steps)
+    start = time.perf_counter()
+    for k in range(steps):
+        _, _, _, _, info = env.step(0)
+        rec["residual"][k], rec["tau_ext"][k], rec["q_true"][k] = info["residual"], info["tau_ext"], info["q_true"]
+        rec["q_ref"][k], f_ext[k] = base.reference.q[k + 1], info["f_ext"]
+    elapsed = time.perf_counter() - start
+    env.close()
+
+    arm = base.arm
+    print(f"gmmcd demo: {base.episode_seconds:.0f} s of {ENV_ID} ({kwargs['fidelity']}, arm_seed={arm.arm_seed}, "
+          f"model_error_scale={arm.model_error_scale}), {kwargs['trajectory']} trajectory, reset seed {args.seed}")
+    print(f"as-built arm: {arm.total_mass:.2f} kg with cable (CAD 3.43 kg); torque constants "
+          + " ".join(f"{k:.3f}" for k in arm.torque_constant) + " Nm/A (datasheet 0.94)")
+    print("static friction +/- (Nm): " + "  ".join(f"{p.static_pos:.2f}/{p.static_neg:.2f}" for p in arm.friction))
+    if base.excitation is not None:
+        from gmmcd_env.trajectories import regressor_condition_number
+
+        print(f"excitation trajectory {kwargs['excitation_seed']}: regressor condition number "
+              f"{regressor_condition_number(base.excitation, base.dynamics):.1f}")
+    print(f"\npushes: {len(base.pushes)}")
+    if base.pushes:
+        print("   id  start(s)  dur(s)  peak(N)  kind  target  observable  max|J^T F|(Nm)  max|r|(Nm)")
+        t = np.arange(1, steps + 1) * 0.002
+        for p in base.pushes:
+            on = (t > p.start) & (t < p.end + 0.1)
+            ext = np.abs(rec["tau_ext"][on]).max() if on.any() else 0.0
+            res = np.abs(rec["residual"][on]).max() if on.any() else 0.0
+            print(f"  {p.push_id:3d}  {p.start:8.2f}  {p.duration:6.2f}  {p.peak:7.1f}  {p.kind:4s}  {p.target:6s}  "
+                  f"{'yes' if p.observable else 'no ':10s}  {ext:14.2f}  {res:10.2f}")
+    free = f_ext == 0
+    err = np.degrees(rec["q_true"] - rec["q_ref"])
+    print("\n  " + " " * 34 + "".join(f"{'joint' + str(j + 1):>8s}" for j in range(4)))
+    if free.any():
+        print(_row("residual rms, free motion (Nm)", np.sqrt((rec["residual"][free] ** 2).mean(0))))
+        print(_row("residual 99th pct |r|, free (Nm)", np.percentile(np.abs(rec["residual"][free]), 99, axis=0)))
+    pushed = ~free
+    if pushed.sum() > 10:
+        corr = [np.corrcoef(rec["residual"][pushed, j], rec["tau_ext"][pushed, j])[0, 1]
+                if rec["tau_ext"][pushed, j].std() > 0 else math.nan for j in range(4)]
+        print(_row("corr(r, J^T F) while pushed", np.array(corr)))
+    print(_row("tracking error rms (deg)", np.sqrt((err**2).mean(0))))
+    print(_row("tracking error max (deg)", np.abs(err).max(0)))
+    print(f"\nsimulated {steps} control steps in {elapsed:.2f} s: {steps / elapsed:.0f} steps/s, "
+          f"{base.episode_seconds / elapsed:.1f}x real time")
+    return 0
+
+
+def collect_command(args: argparse.Namespace) -> int:
+    """Roll out episodes and write them as Parquet (and optionally as a Minari dataset)."""
+    from gmmcd_env.collect import collect
+
+    kwargs = env_kwargs(args)
+    out = Path(args.out)
+    if out.suffix != ".parquet":
+        raise SystemExit(f"gmmcd collect: --out must end in .parquet, got {out}")
+    frame = collect(episodes=args.episodes, seed=args.seed, **kwargs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".parquet.partial")
+    frame.to_parquet(tmp, index=False)
+    tmp.replace(out)  # never leave a half-written file under the real name
+    print(f"wrote {len(frame)} rows ({args.episodes} episodes) to {out}")
+    if args.minari:
+        from gmmcd_env.minari_export import record_minari
+
+        dataset = record_minari(args.minari, episodes=args.episodes, seed=args.seed, **kwargs)
+        print(f"wrote Minari dataset {args.minari} ({dataset.total_episodes} episodes, {dataset.total_steps} steps)")
+    return 0
+
+
+def figures_command(args: argparse.Namespace) -> int:
+    """Write the README's figures."""
+    from gmmcd_env.figures import plot_residual, render_push_frame
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print("wrote", render_push_frame(out / "arm_push.png", seed=args.seed))
+    print("wrote", plot_residual(out / "residual_vs_true_torque.png", seed=args.seed))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="gmmcd", description="Collision detection benchmark on a simulated low-cost arm")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="roll out one episode and report what the arm and the observer did")
+    add_env_arguments(p)
+    p.set_defaults(episode_seconds=20.0, func=demo)
+    p.add_argument("--seed", type=int, default=0, help="reset seed (trajectory and pushes)")
+
+    p = sub.add_parser("collect", help="roll out episodes into a tidy Parquet dataset")
+    add_env_arguments(p)
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0, help="episode k uses reset(seed=seed + k)")
+    p.add_argument("--out", required=True, help="output .parquet file")
+    p.add_argument("--minari", metavar="NAME", help="also record the rollouts as a Minari dataset (extra 'minari')")
+    p.set_defaults(func=collect_command)
+
+    p = sub.add_parser("figures", help="render the README's figures")
+    p.add_argument("--out", default="docs")
+    p.add_argument("--seed", type=int, default=2)
+    p.set_defaults(func=figures_command)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, ImportError) as err:
+        print(f"gmmcd {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
