@@ -89,6 +89,8 @@ def add_point_mass(link: LinkInertial, mass: float, point: np.ndarray) -> LinkIn
 
 def _perturb_inertia(inertia: np.ndarray, mass_ratio: float, scale: float, rng: np.random.Generator) -> np.ndarray:
     """Scale principal moments and tilt principal axes, keeping a physically valid tensor."""
+    if scale == 0.0:  # no spread: keep the tensor bit for bit (re-composing it would add round-off)
+        return inertia * mass_ratio
     moments, axes = np.linalg.eigh(inertia)
     tilt = Rotation.from_rotvec(scale * math.radians(3.0) * rng.standard_normal(3)).as_matrix()
     for _ in range(100):

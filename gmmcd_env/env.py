@@ -16,7 +16,7 @@ from gmmcd_env.dynamics import ArmDynamics
 from gmmcd_env.fidelity import Fidelity, resolve_fidelity
 from gmmcd_env.hardware import Hardware
 from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver, momentum_and_beta
-from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, sample_pushes
+from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, sample_pushes, validate_schedule
 from gmmcd_env.render import draw_arrow
 from gmmcd_env.trajectories import Reference, TestMotionConfig, excitation_trajectory, test_motion
 
@@ -63,6 +63,11 @@ class LowCostArmEnv(gym.Env):
 
     ``monitor``: +1 per step when the alarm equals the ground truth (external force > 1.5 N), -1
     otherwise. For the paper's duration-based TP/FP rates use the ``eval`` package.
+
+    ## Reset options
+
+    ``reset(options={"pushes": [...]})`` replaces the random pushes of the episode by scripted ones
+    (``gmmcd_env.pushes.scripted_push``), for reproducible collision scenarios.
 
     ## Starting State
 
@@ -157,6 +162,11 @@ class LowCostArmEnv(gym.Env):
         else:
             self.reference = test_motion(rng, CONTROL_DT, steps, self.test_motion_config)
         self.pushes = sample_pushes(rng, self.episode_seconds, self.push_config) if self.push_config else []
+        options = dict(options or {})
+        if "pushes" in options:
+            self.pushes = validate_schedule(list(options.pop("pushes")), self.episode_seconds)
+        if options:
+            raise ValueError(f"options: unknown key(s) {sorted(options)}; known: ['pushes']")
         self._next_push, self._push, self._push_world_direction = 0, None, None
         self._geometry_key, self._geometry = None, None
 

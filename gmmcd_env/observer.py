@@ -1,8 +1,13 @@
 """Generalized momentum observer, Eq. (7)-(9) of the paper (pure numpy).
 
-With p = M(q) qd and beta = g(q) + C(q, qd)^T qd, the residual obeys dr/dt = K_O (tau_int +
+With p = M(q) qd and beta = g(q) - C(q, qd)^T qd, the residual obeys dr/dt = K_O (tau_int +
 tau_ext - r): it follows the total disturbance torque with a first-order lag of 1/K_O (20 ms at
 K_O = 50, an 8 Hz bandwidth).
+
+Sign of beta. Eq. (5) defines beta = g + C qd - Mdot qd; with Mdot = C + C^T (Eq. 6) that is
+g - C^T qd, the form of De Luca's observer. The sentence after Eq. (6) prints "g + C^T qd", a sign
+slip: with it the residual carries an extra 2 C^T qd (0.07 Nm on joint 2 of the ideal arm at
+0.8 rad/s, which tests/test_observer.py detects).
 
 Discretisation. Eq. (9) as printed sums tau_m - beta + r up to the current sample while using the
 momentum of that same sample; the torque of the current sample has not acted on that momentum yet,
@@ -56,5 +61,5 @@ class MomentumObserver:
 
 def momentum_and_beta(mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray,
                       qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """p = M qd and beta = g + C^T qd (Eq. 5 with Mdot = C + C^T)."""
-    return mass @ qd, gravity + coriolis.T @ qd
+    """p = M qd and beta = g - C^T qd (Eq. 5 with Mdot = C + C^T)."""
+    return mass @ qd, gravity - coriolis.T @ qd

@@ -11,7 +11,7 @@ line of action crosses every preceding joint axis and it produces no joint torqu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -88,12 +88,45 @@ class Push:
         return self.peak * (x if self.kind == "hard" else 0.5 - 0.5 * math.cos(math.pi * x))
 
 
-def _point_on(target: str, rng: np.random.Generator) -> tuple[int, np.ndarray]:
+def _point_on(target: str, fraction: float) -> tuple[int, np.ndarray]:
+    """Link index and link-frame point ``fraction`` of the way along the target's segment."""
     if target == "ee":
         return N_JOINTS - 1, LINK_SEGMENTS[-1][1].copy()
     link = TARGETS.index(target)
     start, end = LINK_SEGMENTS[link]
-    return link, start + rng.uniform(0.15, 0.95) * (end - start)
+    return link, start + fraction * (end - start)
+
+
+def scripted_push(start: float, duration: float, peak: float, direction=(1.0, 0.0, 0.0), target: str = "ee",
+                  fraction: float = 0.5, kind: str = "hard", rise: float = 0.005) -> Push:
+    """A push placed by hand (for ``env.reset(options={"pushes": [...]})``): ``peak`` newtons along the
+    world ``direction``, ``fraction`` of the way along ``target``'s link (ignored for "ee")."""
+    if target not in TARGETS:
+        raise ValueError(f"target: expected one of {TARGETS}, got {target!r}")
+    if kind not in ("hard", "soft"):
+        raise ValueError(f"kind: expected 'hard' or 'soft', got {kind!r}")
+    d = np.asarray(direction, dtype=float)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+        raise ValueError(f"direction: expected a non-zero 3-vector, got {direction!r}")
+    if not (0 <= fraction <= 1 and start >= 0 and duration > 0 and peak >= 0 and 0 < rise <= duration / 2):
+        raise ValueError("scripted_push: need 0 <= fraction <= 1, start >= 0, duration > 0, peak >= 0, "
+                         "0 < rise <= duration / 2")
+    link, point = _point_on(target, fraction)
+    return Push(0, float(start), float(duration), float(rise), float(peak), kind, target, link, point,
+                d / np.linalg.norm(d), True)
+
+
+def validate_schedule(pushes: list[Push], duration: float) -> list[Push]:
+    """The pushes sorted by start and numbered 0.., after checking they do not overlap and fit the episode."""
+    if not all(isinstance(p, Push) for p in pushes):
+        raise ValueError("pushes: expected a list of gmmcd_env.pushes.Push (see scripted_push)")
+    ordered = sorted(pushes, key=lambda p: p.start)
+    for a, b in zip(ordered, ordered[1:]):
+        if b.start < a.end:
+            raise ValueError(f"pushes: pushes starting at {a.start} s and {b.start} s overlap")
+    if ordered and ordered[-1].end > duration:
+        raise ValueError(f"pushes: a push ends at {ordered[-1].end} s, after the episode's {duration} s")
+    return [replace(p, push_id=i) for i, p in enumerate(ordered)]
 
 
 def sample_pushes(rng: np.random.Generator, duration: float, config: PushConfig = PushConfig()) -> list[Push]:
@@ -116,7 +149,7 @@ def sample_pushes(rng: np.random.Generator, duration: float, config: PushConfig 
             link = int(rng.choice(UNOBSERVABLE_LINKS))
             target = TARGETS[link]
             direction = np.array([0.0, 0.0, rng.choice([-1.0, 1.0])])  # along the link's joint axis
-        link, point = _point_on(target, rng)
+        link, point = _point_on(target, rng.uniform(0.15, 0.95))
         pushes.append(Push(len(pushes), t, length, rise, rng.uniform(*config.force), "hard" if hard else "soft",
                            target, link, point, direction, observable))
         t += length + rng.uniform(*config.gap)

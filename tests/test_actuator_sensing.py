@@ -1,0 +1,85 @@
+"""Actuators (current loop, saturation, torque constant) and sensors (encoder, backlash, velocity filter)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gmmcd_env.actuator import ActuatorConfig, Actuators
+from gmmcd_env.sensing import ENCODER_RESOLUTION, Backlash, VelocityEstimator, quantize
+
+
+def test_current_loop_has_the_time_constant_of_25_hz():
+    """A torque step reaches 1 - 1/e of its final value after 1 / (2 pi 25 Hz) = 6.37 ms."""
+    dt = 1e-5
+    actuators = Actuators([0.94], dt)
+    actuators.reset([0.0])
+    torques = [actuators.step([1.0])[0] for _ in range(2000)]
+    tau = 1 / (2 * math.pi * 25)
+    assert torques[int(round(tau / dt))] == pytest.approx(1 - math.exp(-1), abs=2e-3)
+    assert torques[-1] == pytest.approx(1 - math.exp(-0.02 / tau), abs=1e-4)
+
+
+def test_step_average_carries_the_exact_impulse():
+    """One 2 ms step delivers the same torque impulse as the exponential current integrated finely."""
+    fine, coarse = Actuators([0.94], 1e-6), Actuators([0.94], 0.002)
+    fine.reset([0.3])
+    coarse.reset([0.3])
+    impulse_fine = sum(fine.step([2.0])[0] for _ in range(2000)) * 1e-6
+    assert coarse.step([2.0])[0] * 0.002 == pytest.approx(impulse_fine, rel=1e-4)
+    assert coarse.current[0] == pytest.approx(fine.current[0], rel=1e-6)
+
+
+def test_saturation_and_torque_constant():
+    """Commands clip at 21 Nm; the joint gets true/datasheet constant times the command."""
+    actuators = Actuators([1.0], 0.002, ActuatorConfig(current_loop=False))
+    assert actuators.step([30.0])[0] == pytest.approx(21.0 / 0.94)
+    assert actuators.step([-5.0])[0] == pytest.approx(-5.0 / 0.94)
+    unsaturated = Actuators([1.0], 0.002, ActuatorConfig(current_loop=False, saturation=False))
+    assert unsaturated.step([30.0])[0] == pytest.approx(30.0 / 0.94)
+
+
+def test_quantization_rounds_to_tenth_of_a_degree():
+    """Readings are whole multiples of 0.1 deg, within half a count of the truth."""
+    q = list(np.random.default_rng(0).uniform(-3, 3, 1000))
+    counts = np.array(quantize(q, ENCODER_RESOLUTION)) / ENCODER_RESOLUTION
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
+    assert np.abs(np.array(quantize(q, ENCODER_RESOLUTION)) - q).max() <= ENCODER_RESOLUTION / 2 + 1e-12
+    assert ENCODER_RESOLUTION == pytest.approx(math.radians(0.1))
+
+
+def test_backlash_offsets_by_half_the_play_on_the_loaded_flank():
+    """The motor side leads or lags by half the play depending on the torque's sign, with a dead band."""
+    play = math.radians(0.1)
+    backlash = Backlash([play], switch_torque=0.05)
+    backlash.reset([1.0])
+    assert backlash.motor_angle([0.3], [1.0])[0] == pytest.approx(0.3 + play / 2)
+    assert backlash.motor_angle([0.3], [0.02])[0] == pytest.approx(0.3 + play / 2)  # inside the dead band
+    assert backlash.motor_angle([0.3], [-0.2])[0] == pytest.approx(0.3 - play / 2)  # crossed the gap
+    assert backlash.motor_angle([0.3], [-0.01])[0] == pytest.approx(0.3 - play / 2)
+
+
+def filter_gain(frequency: float, dt: float = 0.002) -> float:
+    """Steady-state amplitude ratio of the velocity estimate to the true velocity of a sine."""
+    est = VelocityEstimator(1, dt)
+    est.reset([0.0], [1.0])
+    w = 2 * math.pi * frequency
+    t = np.arange(int(3.0 / dt)) * dt
+    out = np.array([est.update([math.sin(w * ti)])[0] for ti in t])
+    return np.abs(out[len(t) // 2 :]).max() / w
+
+
+def test_velocity_filter_cuts_off_at_40_hz():
+    """-3 dB at 40 Hz (times the finite difference's own sinc loss), flat at 2 Hz, steep above."""
+    fd_loss = math.sin(math.pi * 40 * 0.002) / (math.pi * 40 * 0.002)  # of differencing a 40 Hz sine
+    assert filter_gain(40.0) == pytest.approx(fd_loss / math.sqrt(2), abs=0.01)
+    assert filter_gain(2.0) == pytest.approx(1.0, abs=0.01)
+    assert filter_gain(150.0) < 0.1
+
+
+def test_velocity_estimator_starts_in_steady_state():
+    """Reset at a velocity: a ramp of that velocity is estimated exactly from the first sample."""
+    est = VelocityEstimator(2, 0.002)
+    est.reset([0.0, 1.0], [0.5, -0.2])
+    for k in range(1, 20):
+        np.testing.assert_allclose(est.update([0.5 * 0.002 * k, 1.0 - 0.2 * 0.002 * k]), [0.5, -0.2], atol=1e-9)
