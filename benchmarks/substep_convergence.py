@@ -166,50 +166,71 @@ def print_statistics(summary: StatisticsSummary) -> None:
             print(f"  {name:14s} {j + 1:5d} {values} {spread:7.3f} {change:7.3f} {change / spread:7.2f}")
 
 
-def first_below(rows: list[Comparison], field: str, limit: float) -> int | None:
-    """The smallest substep count from which on ``field`` stays below ``limit`` (None if never)."""
+def first_below(values: dict[int, float], limit: float) -> int | None:
+    """The smallest substep count from which on the value stays below ``limit`` (None if it never does)."""
     passing = None
-    for c in reversed(rows):
-        if getattr(c, field) >= limit:
+    for substeps in sorted(values, reverse=True):
+        if values[substeps] >= limit:
             break
-        passing = c.substeps
+        passing = substeps
     return passing
+
+
+def plural(substeps: int) -> str:
+    return f"{substeps} substep{'' if substeps == 1 else 's'}"
+
+
+def converged_error(rows: list[Comparison], field: str, p: float) -> dict[int, float]:
+    """``field`` per substep count as an error against the converged solution: the difference to the
+    reference run divided by 1 - (substeps / reference substeps)^p, the reference's own share."""
+    return {c.substeps: getattr(c, field) / (1.0 - (c.substeps / SUBSTEPS[-1]) ** p) for c in rows}
+
+
+def mean_order(rows: list[Comparison], field: str) -> float:
+    return float(np.mean([getattr(c, field) for c in rows if getattr(c, field) is not None]))
 
 
 def conclusion(ideal: list[Comparison], low_cost: list[Comparison], summary: StatisticsSummary) -> str:
     tenth = 0.1 * ENCODER_COUNT_DEG
+    p_q, p_r = mean_order(ideal, "order_q"), mean_order(ideal, "order_r")
+    rms_q, max_q = converged_error(ideal, "rms_dq", p_q), converged_error(ideal, "max_dq", p_q)
+    free_q, max_r = converged_error(ideal, "max_dq_free", p_q), converged_error(ideal, "max_dr", p_r)
     noise_floor = summary.means[:, 0, :].mean(axis=0)  # median free-motion |residual| per joint
     quietest = int(np.argmin(noise_floor))
-    criteria = {"rms angle error below a tenth of an encoder count": first_below(ideal, "rms_dq", tenth),
-                "free-motion max angle error below a tenth of a count": first_below(ideal, "max_dq_free", tenth),
-                "max residual error below a tenth of the quietest joint's noise floor":
-                    first_below(ideal, "max_dr", 0.1 * noise_floor[quietest])}
-    met = [f"{name} from {s} substeps on" if s is not None else f"{name} at no setting up to {ideal[-1].substeps}"
-           for name, s in criteria.items()]
-    chosen = None if None in criteria.values() else max(criteria.values())
-    orders = [c.order_q for c in ideal if c.order_q is not None]
+    finest = ideal[-1].substeps
+    by_rms, by_residual = first_below(rms_q, tenth), first_below(max_r, 0.1 * noise_floor[quietest])
+    by_max = first_below(max_q, tenth)
+
+    def from_on(substeps: int | None) -> str:
+        return f"from {plural(substeps)} on" if substeps is not None else f"at no setting up to {finest} substeps"
+
+    text = (f"In ideal fidelity the angle and residual errors fall with observed order {p_q:.2f} and {p_r:.2f}. "
+            f"Estimated against the converged solution (the difference to {SUBSTEPS[-1]} substeps divided by "
+            f"1 - (s/{SUBSTEPS[-1]})^p), the rms angle error stays below a tenth of an encoder count ({tenth:.2f} deg) "
+            f"{from_on(by_rms)}, and the largest residual error below a tenth of the quietest joint's low-cost noise "
+            f"floor (median free-motion |residual| of joint {quietest + 1}, {noise_floor[quietest]:.3f} Nm) "
+            f"{from_on(by_residual)}; the largest angle error, set under the strongest push, stays below a tenth of "
+            f"a count {from_on(by_max)}. ")
+    chosen = None if by_rms is None or by_residual is None else max(by_rms, by_residual)
+    if chosen is not None:
+        text += (f"At {plural(chosen)} the estimates are {rms_q[chosen]:.4f} deg rms and {max_q[chosen]:.4f} deg "
+                 f"({max_q[chosen] / ENCODER_COUNT_DEG:.2f} count) at most for the angle, {free_q[chosen]:.4f} deg at "
+                 f"most in free motion, and {max_r[chosen]:.4f} Nm at most for the residual "
+                 f"({max_r[chosen] / noise_floor[quietest]:.1%} of that floor). ")
     ratio = summary.change / summary.spread
     worst = np.unravel_index(np.argmax(ratio), ratio.shape)
     within = int(np.sum(summary.change <= summary.spread))
-    text = (f"In ideal fidelity the angle error falls with observed order {min(orders):.2f} to {max(orders):.2f}: "
-            f"{'; '.join(met)}. ")
-    if chosen is not None:
-        at = next(c for c in ideal if c.substeps == chosen)
-        text += (f"At {chosen} substeps the largest angle error, under a push, is {at.max_dq:.4f} deg "
-                 f"({at.max_dq / ENCODER_COUNT_DEG:.2f} count) and the largest residual error {at.max_dr:.4f} Nm, "
-                 f"{at.max_dr / noise_floor[quietest]:.1%} of the median free-motion |residual| of joint {quietest + 1} "
-                 f"in low-cost fidelity ({noise_floor[quietest]:.3f} Nm). ")
     text += (f"In low-cost fidelity runs part by up to {low_cost[-1].max_dq:.3f} deg even at {low_cost[-1].substeps} "
              f"against {SUBSTEPS[-1]} substeps ({low_cost[-1].max_dq / ideal[-1].max_dq:.0f} times the ideal-fidelity "
-             f"difference), yet {within} of {ratio.size} statistics change across 1 to {SUBSTEPS[-1]} substeps by no more "
-             f"than their seed-to-seed spread; the largest change is {ratio[worst]:.2f} times it "
+             f"difference), yet {within} of {ratio.size} statistics change across {SUBSTEPS[0]} to {SUBSTEPS[-1]} "
+             f"substeps by no more than their seed-to-seed spread; the largest change is {ratio[worst]:.2f} times it "
              f"({STATISTICS[worst[0]]}, joint {worst[1] + 1}). ")
     if chosen is None:
-        text += f"No setting up to {ideal[-1].substeps} substeps meets all three ideal-fidelity criteria."
+        text += f"No setting up to {finest} substeps meets both the rms-angle and the residual criterion."
     else:
         verdict = "the default" if chosen == DEFAULT_SUBSTEPS else f"while the default is {DEFAULT_SUBSTEPS}"
-        text += (f"So {chosen} substeps ({1e3 * CONTROL_DT / chosen:g} ms) is the smallest setting meeting all three "
-                 f"ideal-fidelity criteria, {verdict}.")
+        text += (f"So {plural(chosen)} ({1e3 * CONTROL_DT / chosen:g} ms) is the smallest setting meeting the "
+                 f"rms-angle and the residual criterion, {verdict}.")
     return textwrap.fill(text, 110, initial_indent="  ", subsequent_indent="  ")
 
 

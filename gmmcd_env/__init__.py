@@ -10,15 +10,15 @@ from gmmcd_env.env import LowCostArmEnv
 from gmmcd_env.fidelity import Fidelity
 from gmmcd_env.pushes import PushConfig
 from gmmcd_env.registration import ENV_ID
-from gmmcd_env.trajectories import TestMotionConfig
+from gmmcd_env.trajectories import SwitchingMotionConfig
 
 __all__ = ["ENV_ID", "URDF_PATH", "AsBuiltArm", "ControllerGains", "Fidelity", "LowCostArmEnv", "PushConfig",
-           "TestMotionConfig", "collect", "sample_as_built"]
+           "SwitchingMotionConfig", "collect", "sample_as_built"]
 
 
 def __getattr__(name: str):
-    if name == "collect":  # pandas is imported only when datasets are wanted
-        from gmmcd_env.collect import collect
+    if name == "collect":  # pandas is imported only when datasets are wanted (module: gmmcd_env.dataset)
+        from gmmcd_env.dataset import collect
 
         return collect
     raise AttributeError(f"module 'gmmcd_env' has no attribute {name!r}")

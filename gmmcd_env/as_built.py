@@ -107,7 +107,8 @@ def sample_as_built(arm_seed: int, model_error_scale: float = 1.0) -> AsBuiltArm
     """Draw the as-built arm number ``arm_seed``; ``model_error_scale`` multiplies every spread."""
     if isinstance(arm_seed, bool) or not isinstance(arm_seed, (int, np.integer)) or arm_seed < 0:
         raise ValueError(f"arm_seed: expected a non-negative int, got {arm_seed!r}")
-    if not (isinstance(model_error_scale, (int, float)) and math.isfinite(model_error_scale) and model_error_scale >= 0):
+    if (isinstance(model_error_scale, bool) or not isinstance(model_error_scale, (int, float, np.integer, np.floating))
+            or not math.isfinite(model_error_scale) or model_error_scale < 0):
         raise ValueError(f"model_error_scale: expected a finite number >= 0, got {model_error_scale!r}")
     s = float(model_error_scale)
     rng = np.random.default_rng([int(arm_seed), 0x6A4D])

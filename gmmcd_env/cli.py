@@ -102,7 +102,7 @@ def demo(args: argparse.Namespace) -> int:
 
 def collect_command(args: argparse.Namespace) -> int:
     """Roll out episodes and write them as Parquet (and optionally as a Minari dataset)."""
-    from gmmcd_env.collect import collect
+    from gmmcd_env.dataset import collect
 
     kwargs = env_kwargs(args)
     out = Path(args.out)
@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("figures", help="render the README's figures")
     p.add_argument("--out", default="docs")
-    p.add_argument("--seed", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0, help="reset seed of the motion (the pushes are scripted)")
     p.set_defaults(func=figures_command)
     return parser
 

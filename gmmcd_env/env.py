@@ -18,7 +18,7 @@ from gmmcd_env.hardware import Hardware
 from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver, momentum_and_beta
 from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, sample_pushes, validate_schedule
 from gmmcd_env.render import draw_arrow
-from gmmcd_env.trajectories import Reference, TestMotionConfig, excitation_trajectory, test_motion
+from gmmcd_env.trajectories import Reference, SwitchingMotionConfig, excitation_trajectory, switching_motion
 
 CONTROL_DT = 0.002  # s, 500 Hz
 DEFAULT_SUBSTEPS = 4  # 0.5 ms physics step: see benchmarks/substep_convergence.py
@@ -28,6 +28,11 @@ TRAJECTORIES = ("excitation", "test")
 VELOCITY_BOUND = 20.0  # rad/s, observation bound
 TORQUE_BOUND = 4.0 * MAX_TORQUE  # Nm, observation bound for commands and residuals
 _ALARM_TYPES = (int, bool, np.int64, np.int32, np.bool_)
+
+
+def _is_number(x) -> bool:
+    """A finite real number (not a bool)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_)) and math.isfinite(x)
 
 
 class LowCostArmEnv(gym.Env):
@@ -98,7 +103,7 @@ class LowCostArmEnv(gym.Env):
       lag), or a ``Fidelity`` with any effects switched.
     - ``episode_seconds``: 60.0 by default. ``physics_substeps``: physics steps per 2 ms control step
       (default 4). ``excitation_seed``: which optimised excitation trajectory (default 0).
-    - ``test_motion``: a ``TestMotionConfig``. ``controller_gains``: ``ControllerGains``.
+    - ``test_motion``: a ``SwitchingMotionConfig``. ``controller_gains``: ``ControllerGains``.
       ``observer_gain``: K_O (default 50). ``render_mode``: None or "rgb_array".
 
     ## Version History
@@ -111,7 +116,8 @@ class LowCostArmEnv(gym.Env):
     def __init__(self, task: str = "monitor", trajectory: str = "test", pushes: bool | PushConfig = True,
                  arm_seed: int = 0, model_error_scale: float = 1.0, fidelity: str | Fidelity = "low_cost",
                  episode_seconds: float = 60.0, physics_substeps: int = DEFAULT_SUBSTEPS, excitation_seed: int = 0,
-                 test_motion: TestMotionConfig = TestMotionConfig(), controller_gains: ControllerGains = ControllerGains(),
+                 test_motion: SwitchingMotionConfig = SwitchingMotionConfig(),
+                 controller_gains: ControllerGains = ControllerGains(),
                  observer_gain: float = DEFAULT_GAIN, render_mode: str | None = None):
         if task not in TASKS:
             raise ValueError(f"task: expected one of {TASKS}, got {task!r}")
@@ -125,10 +131,12 @@ class LowCostArmEnv(gym.Env):
             self.push_config = pushes
         else:
             raise ValueError(f"pushes: expected True, False or a gmmcd_env.PushConfig, got {pushes!r}")
-        if not (isinstance(episode_seconds, (int, float)) and math.isfinite(episode_seconds) and episode_seconds > 0):
-            raise ValueError(f"episode_seconds: expected a positive number, got {episode_seconds!r}")
-        if not (isinstance(observer_gain, (int, float)) and math.isfinite(observer_gain) and observer_gain > 0):
+        if not (_is_number(episode_seconds) and episode_seconds >= CONTROL_DT):
+            raise ValueError(f"episode_seconds: expected a number >= {CONTROL_DT} (one control step), got {episode_seconds!r}")
+        if not (_is_number(observer_gain) and observer_gain > 0):
             raise ValueError(f"observer_gain: expected a positive number, got {observer_gain!r}")
+        if isinstance(excitation_seed, bool) or not isinstance(excitation_seed, (int, np.integer)) or excitation_seed < 0:
+            raise ValueError(f"excitation_seed: expected a non-negative int, got {excitation_seed!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.task, self.trajectory, self.render_mode = task, trajectory, render_mode
@@ -160,7 +168,7 @@ class LowCostArmEnv(gym.Env):
         if self.excitation is not None:
             self.reference = self.excitation.sample(CONTROL_DT, steps)
         else:
-            self.reference = test_motion(rng, CONTROL_DT, steps, self.test_motion_config)
+            self.reference = switching_motion(rng, CONTROL_DT, steps, self.test_motion_config)
         self.pushes = sample_pushes(rng, self.episode_seconds, self.push_config) if self.push_config else []
         options = dict(options or {})
         if "pushes" in options:

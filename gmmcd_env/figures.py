@@ -8,6 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from gmmcd_env.pushes import scripted_push
 from gmmcd_env.registration import ENV_ID
 
 
@@ -22,19 +23,20 @@ def _pyplot():
     return plt
 
 
-def _first_push(env: gym.Env, seed: int, targets: tuple[str, ...]):
-    env.reset(seed=seed)
-    for push in env.unwrapped.pushes:
-        if push.observable and push.target in targets and push.peak > 8.0:
-            return push
-    raise RuntimeError(f"no strong observable push on {targets} with seed {seed}; try another seed")
+# A scripted scenario (reset options), so the figures do not depend on what the random pushes did:
+# a hard 10 N push on the forearm, then a soft 12 N lean on the end effector.
+SCENARIO = (
+    scripted_push(start=2.0, duration=1.5, peak=10.0, direction=(0.0, 0.6, -0.8), target="link4", fraction=0.7),
+    scripted_push(start=6.0, duration=3.0, peak=12.0, direction=(-1.0, 0.3, 0.2), target="ee", kind="soft", rise=1.0),
+)
 
 
-def render_push_frame(path: str | Path, seed: int = 2, arm_seed: int = 0) -> Path:
-    """Save a rendered frame (PNG) of the arm in the middle of a push on the forearm or end effector."""
+def render_push_frame(path: str | Path, seed: int = 0, arm_seed: int = 0) -> Path:
+    """Save a rendered frame (PNG) of the arm in the middle of the scenario's forearm push."""
     plt = _pyplot()
-    env = gym.make(ENV_ID, render_mode="rgb_array", arm_seed=arm_seed, episode_seconds=60.0)
-    push = _first_push(env, seed, ("link4", "ee"))
+    env = gym.make(ENV_ID, render_mode="rgb_array", arm_seed=arm_seed, episode_seconds=10.0)
+    env.reset(seed=seed, options={"pushes": list(SCENARIO)})
+    push = SCENARIO[0]
     for _ in range(int((push.start + 0.5 * push.duration) / 0.002)):
         env.step(0)
     frame = env.render()
@@ -44,13 +46,14 @@ def render_push_frame(path: str | Path, seed: int = 2, arm_seed: int = 0) -> Pat
     return path
 
 
-def plot_residual(path: str | Path, seed: int = 2, arm_seed: int = 0, seconds: float = 12.0) -> Path:
-    """Save a plot (PNG) of residual vs true external joint torque, ideal and low-cost arm, same pushes."""
+def plot_residual(path: str | Path, seed: int = 0, arm_seed: int = 0, seconds: float = 10.0) -> Path:
+    """Save a plot (PNG) of residual vs true external joint torque during the scenario's pushes, on the
+    ideal and the low-cost arm (same motion, same pushes)."""
     plt = _pyplot()
     runs = {}
     for fidelity in ("ideal", "low_cost"):
         env = gym.make(ENV_ID, fidelity=fidelity, arm_seed=arm_seed, episode_seconds=seconds)
-        env.reset(seed=seed)
+        env.reset(seed=seed, options={"pushes": list(SCENARIO)})
         rows = []
         for _ in range(env.unwrapped.episode_steps):
             _, _, _, _, info = env.step(0)

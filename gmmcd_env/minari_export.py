@@ -1,4 +1,4 @@
-"""The same rollouts as ``gmmcd_env.collect``, recorded as a Minari dataset (optional extra ``minari``)."""
+"""The rollouts of ``gmmcd_env.collect``, recorded as a Minari dataset (optional extra ``minari``)."""
 
 from __future__ import annotations
 

@@ -26,10 +26,10 @@ GRAVITY = 9.81  # m/s^2, the same constant as Pinocchio's default model.gravity
 class Camera:
     """Where ``Plant.render`` looks from (degrees, metres)."""
 
-    target: tuple[float, float, float] = (0.15, 0.0, -0.05)
-    distance: float = 1.45
-    yaw: float = 40.0
-    pitch: float = -22.0
+    target: tuple[float, float, float] = (0.1, 0.0, -0.15)
+    distance: float = 1.5
+    yaw: float = -20.0
+    pitch: float = -20.0
     fov: float = 45.0
 
 

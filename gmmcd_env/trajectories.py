@@ -196,7 +196,7 @@ TEST_BOX = np.radians([[-80.0, 130.0], [65.0, 150.0], [-80.0, 80.0], [-70.0, 70.
 
 
 @dataclass(frozen=True)
-class TestMotionConfig:
+class SwitchingMotionConfig:
     """Ranges the test motion is drawn from, per joint and episode."""
 
     frequency_hz: tuple[float, float] = (0.15, 0.4)
@@ -209,10 +209,10 @@ class TestMotionConfig:
         for name in ("frequency_hz", "speed", "constant_seconds"):
             lo, hi = getattr(self, name)
             if not 0 < lo <= hi:
-                raise ValueError(f"TestMotionConfig.{name}: expected 0 < low <= high, got {(lo, hi)}")
+                raise ValueError(f"SwitchingMotionConfig.{name}: expected 0 < low <= high, got {(lo, hi)}")
 
 
-def test_motion(rng: np.random.Generator, dt: float, steps: int, config: TestMotionConfig = TestMotionConfig(),
+def switching_motion(rng: np.random.Generator, dt: float, steps: int, config: SwitchingMotionConfig = SwitchingMotionConfig(),
                 box: np.ndarray = TEST_BOX) -> Reference:
     """Draw a test motion: each joint ramps up from rest, then alternates a sine of fixed frequency
     (an integer number of half periods, so it ends where it began at the same speed) and a

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from gmmcd_env.cli import main
-from gmmcd_env.collect import collect, dataset_columns
+from gmmcd_env.dataset import collect, dataset_columns
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -1,4 +1,4 @@
-"""The tidy dataset of gmmcd_env.collect: its layout, its agreement with online rollouts, and Parquet."""
+"""gmmcd_env.collect's tidy dataset: its layout, its agreement with online rollouts, and Parquet."""
 
 import subprocess
 import sys
@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 import gmmcd_env
-from gmmcd_env.collect import collect, dataset_columns
+from gmmcd_env.dataset import collect, dataset_columns
 
 ENV_ID = "gmmcd_env/LowCostArm-v0"
 DT = 0.002
@@ -39,8 +39,8 @@ def online(seed, seconds):
 
 
 def test_package_collect_is_the_function():
-    """gmmcd_env.collect is the collect() function, also once the gmmcd_env.collect module is imported."""
-    import gmmcd_env.collect as module
+    """gmmcd_env.collect is the collect() function, also once its module gmmcd_env.dataset is imported."""
+    import gmmcd_env.dataset as module
 
     assert callable(gmmcd_env.collect)
     assert gmmcd_env.collect is module.collect

@@ -213,7 +213,7 @@ def test_truncation_step_count(seconds):
     assert truncs == [False] * (expected - 1) + [True]
 
 
-@pytest.mark.parametrize("seconds", [0.0005, 0.001])
+@pytest.mark.parametrize("seconds", [0.002, 0.003, 0.0041])
 def test_episode_steps_matches_truncation_for_tiny_episodes(seconds):
     """The env's episode_steps (which collect relies on) equals the number of steps until truncation."""
     env = make(episode_seconds=seconds)
@@ -273,7 +273,12 @@ def test_bad_action_raises(action):
     ({"physics_substeps": 0}, ValueError, "physics_substeps"),
     ({"physics_substeps": 1.5}, ValueError, "physics_substeps"),
     ({"observer_gain": 0}, ValueError, "observer_gain"),
-    ({"render_mode": "human"}, ValueError, "render_mode"),
+    ({"render_mode": "bogus"}, ValueError, "render_mode"),
+    ({"episode_seconds": 0.001}, ValueError, "episode_seconds"),
+    ({"episode_seconds": True}, ValueError, "episode_seconds"),
+    ({"observer_gain": True}, ValueError, "observer_gain"),
+    ({"model_error_scale": True}, ValueError, "model_error_scale"),
+    ({"trajectory": "excitation", "excitation_seed": -1}, ValueError, "excitation_seed"),
 ])
 def test_bad_constructor_argument_raises(kwargs, error, match):
     """gymnasium.make refuses a bad or unknown argument with an error naming it."""
@@ -282,7 +287,8 @@ def test_bad_constructor_argument_raises(kwargs, error, match):
 
 
 def test_direct_constructor_refuses_human_render_mode():
-    """The env class itself refuses render_mode="human", naming render_mode."""
+    """The env class itself refuses render_mode="human", naming render_mode (gymnasium.make instead
+    wraps an rgb_array env in its HumanRendering window, which is Gymnasium's own convention)."""
     with pytest.raises(ValueError, match="render_mode"):
         LowCostArmEnv(render_mode="human")
 

@@ -13,8 +13,8 @@ TAU_O = 1.0 / DEFAULT_GAIN  # observer time constant, 20 ms
 
 
 def test_residual_follows_a_constant_disturbance_with_first_order_dynamics():
-    """On a constant-inertia joint pushed by F, r_k = F (1 - (1 - K dt)^k): Eq. (8) discretised."""
-    m, force, torque = 0.3, 2.0, 0.5
+    """Whatever the joint's inertia, a constant disturbance F gives r_k = F (1 - (1 - K dt)^k): Eq. (8)."""
+    force, torque = 2.0, 0.5
     obs = MomentumObserver(1, DT)
     obs.reset(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
     p = 0.0
