@@ -18,8 +18,8 @@ class ControllerGains:
     The 25 Hz current loop, the 40 Hz velocity filter and the sample delay, none of which the
     nominal model knows, make the loop oscillate from about 60 rad/s on this arm (uniform 60 rad/s
     does in some episodes, 70 in all; see ``benchmarks/controller_gains.py``). Joints 1 and 2 carry
-    most of the arm's inertia, so velocity
-    quantisation noise (times K_d M) limits them first: 25 rad/s. Joints 3 and 4 are light and
+    most of the arm's inertia, so velocity quantisation noise (times K_d M) limits them first:
+    25 rad/s. Joints 3 and 4 are light and
     friction-dominated (0.52 Nm stiction against inertias of a few 1e-3 kg m^2): they get 50 and
     40 rad/s so that stiction costs them less tracking.
     """
