@@ -1,8 +1,10 @@
 """Env steps per second against a bare PyBullet loop on the same URDF and substeps, side by side.
 
 The bare loop is the floor any PyBullet env pays: per control step, ``physics_substeps`` times
-stepSimulation + getJointStates. Rounds alternate between the two so that machine load hits both
-alike; the ratio of medians is the figure to read.
+stepSimulation + getJointStates. The env lets PyBullet subdivide each control step itself
+(numSubSteps), so the same bare loop written that way (one stepSimulation with internal substeps,
+one getJointStates) is shown too. Rounds alternate between the variants so that machine load hits
+them alike; the ratio of medians is the figure to read.
 
     python benchmarks/env_speed.py [--substeps 4] [--rounds 7] [--steps 3000]
 """
@@ -21,13 +23,14 @@ from gmmcd_env.arm import URDF_PATH
 from gmmcd_env.plant import Plant
 
 
-def bare_rate(substeps: int, steps: int) -> float:
-    """Control steps per second of the bare PyBullet loop."""
-    plant = Plant(URDF_PATH, 0.002 / substeps)
+def bare_rate(substeps: int, steps: int, internal: bool = False) -> float:
+    """Control steps per second of the bare PyBullet loop (explicit or internal substeps)."""
+    plant = Plant(URDF_PATH, 0.002, substeps) if internal else Plant(URDF_PATH, 0.002 / substeps)
     body, joints, c = plant.body, plant.joints, plant.client
+    calls = 1 if internal else substeps
     start = time.perf_counter()
     for _ in range(steps):
-        for _ in range(substeps):
+        for _ in range(calls):
             pb.stepSimulation(physicsClientId=c)
             pb.getJointStates(body, joints, physicsClientId=c)
     rate = steps / (time.perf_counter() - start)
@@ -54,6 +57,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     args = parser.parse_args()
     variants = {"bare PyBullet loop": lambda: bare_rate(args.substeps, args.steps),
+                "bare, numSubSteps": lambda: bare_rate(args.substeps, args.steps, internal=True),
                 "env, low_cost": lambda: env_rate(args.substeps, args.steps),
                 "env, ideal": lambda: env_rate(args.substeps, args.steps, fidelity="ideal")}
     rates: dict[str, list[float]] = {name: [] for name in variants}

@@ -67,9 +67,10 @@ class Actuators:
 
     def step(self, tau_cmd: list[float]) -> list[float]:
         """Hold ``tau_cmd`` for one step; return the joint torque averaged over it."""
-        decay, average = self._decay, self._average
+        decay, average, lim, inv_kt = self._decay, self._average, self._limit, self._inv_kt
         out, current = [], []
-        for target, i0, kt in zip(self.current_command(tau_cmd), self.current, self.torque_constant):
+        for tau, i0, kt in zip(tau_cmd, self.current, self.torque_constant):
+            target = min(max(tau, -lim), lim) * inv_kt  # as current_command, inlined: this runs at 500 Hz
             out.append((target + (i0 - target) * average) * kt)
             current.append(target + (i0 - target) * decay)
         self.current = current

@@ -40,8 +40,9 @@ class ArmDynamics:
                                          np.asarray(qd, dtype=float)).copy()
 
     def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M, C, g) at one state, what the controller and the observer both need each step."""
-        return self.mass_matrix(q), self.coriolis(q, qd), self.gravity(q)
+        """(M, C, g) at one state (float arrays), what the controller and the observer need each step."""
+        m, d = self.model, self.data
+        return pin.crba(m, d, q), pin.computeCoriolisMatrix(m, d, q, qd).copy(), pin.computeGeneralizedGravity(m, d, q).copy()
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torque M qdd + C qd + g."""

@@ -15,7 +15,7 @@ from gmmcd_env.controller import ComputedTorqueController, ControllerGains
 from gmmcd_env.dynamics import ArmDynamics
 from gmmcd_env.fidelity import Fidelity, resolve_fidelity
 from gmmcd_env.hardware import Hardware
-from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver, momentum_and_beta
+from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver
 from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, sample_pushes, validate_schedule
 from gmmcd_env.render import draw_arrow
 from gmmcd_env.trajectories import Reference, SwitchingMotionConfig, excitation_trajectory, switching_motion
@@ -182,8 +182,7 @@ class LowCostArmEnv(gym.Env):
         self.hardware.reset(q0, self.dynamics.gravity(q0))
         self._q, self._qd = self.hardware.measure()
         self._terms = self.dynamics.terms(self._q, self._qd)
-        p0, beta0 = momentum_and_beta(*self._terms, self._qd)
-        self.observer.reset(p0, beta0, self._q, self._qd)
+        self.observer.reset(*self._terms, self._q, self._qd)
         self._tau = self._residual = np.zeros(N_JOINTS)
         zero = np.zeros((1, N_JOINTS))
         self.controller.prepare(zero + q0, zero, zero)  # the warm-up holds the start pose
@@ -227,9 +226,8 @@ class LowCostArmEnv(gym.Env):
         force, point, link = (None, None, -1) if t is None else self._push_force(t)
         self.hardware.step(tau, force, point, link)
         self._q, self._qd = self.hardware.measure()
-        self._terms = self.dynamics.terms(self._q, self._qd)
-        p, beta = momentum_and_beta(*self._terms, self._qd)
-        self._residual = self.observer.update(tau, p, beta, self._q, self._qd)
+        self._terms = mass, coriolis, gravity = self.dynamics.terms(self._q, self._qd)
+        self._residual = self.observer.update(tau, mass, coriolis, gravity, self._q, self._qd)
         self._tau = tau
 
     def _push_during(self, t0: float, t1: float) -> Push | None:

@@ -18,7 +18,7 @@ from gmmcd_env.as_built import DATASHEET_TORQUE_CONSTANT, AsBuiltArm
 from gmmcd_env.fidelity import Fidelity
 from gmmcd_env.friction import JointFriction
 from gmmcd_env.plant import Plant
-from gmmcd_env.sensing import Backlash, SensingConfig, VelocityEstimator, quantize
+from gmmcd_env.sensing import Encoder, SensingConfig, VelocityEstimator
 
 
 class Hardware:
@@ -42,8 +42,8 @@ class Hardware:
                                    ActuatorConfig(saturation=fidelity.saturation, current_loop=fidelity.current_loop))
         self.friction = JointFriction(arm.friction, self.control_dt) if fidelity.friction else None
         self.cable = arm.cable if fidelity.cable else None
-        self.backlash = Backlash(list(arm.backlash), sensing.backlash_switch_torque) if fidelity.backlash else None
-        self.resolution = sensing.resolution if fidelity.quantization else 0.0
+        self.encoder = Encoder(list(arm.backlash) if fidelity.backlash else None,
+                               sensing.resolution if fidelity.quantization else 0.0, sensing.backlash_switch_torque)
         self.velocity = (VelocityEstimator(n, self.control_dt, sensing.filter_cutoff_hz, sensing.filter_order)
                          if fidelity.velocity_estimation else None)
         self.q = self.qd = np.zeros(n)  # true link-side state, as arrays (never written in place)
@@ -59,10 +59,9 @@ class Hardware:
         self.drive_torque = self.actuators.torque()
         if self.friction is not None:
             self.friction.reset()
-        if self.backlash is not None:
-            self.backlash.reset(self.drive_torque)
+        self.encoder.reset(self.drive_torque)
         if self.velocity is not None:
-            self.velocity.reset(self._encoder())
+            self.velocity.reset(self.encoder.read(self._q, self.drive_torque))
 
     def step(self, tau_cmd: np.ndarray, force: list[float] | None = None, point: list[float] | None = None,
              link: int = -1) -> None:
@@ -80,13 +79,9 @@ class Hardware:
         self._q, self._qd = self.plant.step(torque, levels, force, point, link)
         self.q, self.qd = np.array(self._q), np.array(self._qd)
 
-    def _encoder(self) -> list[float]:
-        q = self._q if self.backlash is None else self.backlash.motor_angle(self._q, self.drive_torque)
-        return quantize(q, self.resolution) if self.resolution > 0 else q
-
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured joint angles and estimated velocities after the last step."""
-        q = self._encoder()
+        q = self.encoder.read(self._q, self.drive_torque)
         qd = self.velocity.update(q) if self.velocity is not None else self._qd
         return np.array(q), np.array(qd)
 

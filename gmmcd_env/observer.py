@@ -40,22 +40,25 @@ class MomentumObserver:
         if np.any(self.gain <= 0):
             raise ValueError("MomentumObserver: gain must be positive")
         self.internal_torque = internal_torque
-        self.reset(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
+        self.reset(np.eye(n), np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(n))
 
-    def reset(self, p0: np.ndarray, beta0: np.ndarray, q0: np.ndarray, qd0: np.ndarray) -> None:
-        """Start from momentum ``p0`` with beta ``beta0`` at state (q0, qd0) and a zero residual."""
-        self.integral = np.array(p0, dtype=float)  # p_0 + the running sum of Eq. (9)
+    def reset(self, mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        """Start at state (q, qd), where the model gives M, C, g, with a zero residual."""
+        p, self._beta = momentum_and_beta(mass, coriolis, gravity, qd)
+        self.integral = p  # p_0 + the running sum of Eq. (9)
         self.residual = np.zeros(self.n)
-        self._beta, self._q, self._qd = np.array(beta0, dtype=float), q0, qd0
+        self._q, self._qd = q, qd
 
-    def update(self, tau_m: np.ndarray, p: np.ndarray, beta: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Residual at a new sample: ``tau_m`` acted since the previous one; p, beta at the new state."""
+    def update(self, tau_m: np.ndarray, mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray, q: np.ndarray,
+               qd: np.ndarray) -> np.ndarray:
+        """Residual at a new sample (q, qd) where the model gives M, C, g; ``tau_m`` acted since the last."""
         drive = tau_m - self._beta + self.residual
         if self.internal_torque is not None:
             drive = drive + self.internal_torque(self._q, self._qd)
         self.integral += drive * self.dt
+        p, self._beta = momentum_and_beta(mass, coriolis, gravity, qd)
         self.residual = self.gain * (p - self.integral)
-        self._beta, self._q, self._qd = beta, q, qd
+        self._q, self._qd = q, qd
         return self.residual
 
 

@@ -25,34 +25,38 @@ class SensingConfig:
     backlash_switch_torque: float = 0.05  # Nm of transmitted torque needed to cross the gap
 
 
-class Backlash:
-    """Gearbox play seen from the motor side.
+class Encoder:
+    """The motor-side encoder of each joint, behind the gearbox backlash.
 
     The motor rests against whichever gear flank the transmitted torque presses on, so the
     motor-side angle is the link angle plus or minus half the play. The motor's inertia is small
     against the link's, so it crosses the gap within one control step when the torque reverses
-    beyond a small switching torque (which stands for the motor-side drag).
+    beyond a small switching torque (which stands for the motor-side drag). The encoder then
+    rounds to whole counts. ``play=None`` / ``resolution=0`` switch either effect off.
     """
 
-    def __init__(self, play: list[float], switch_torque: float):
-        self.half_play = [0.5 * float(b) for b in play]
+    def __init__(self, play: list[float] | None, resolution: float, switch_torque: float = 0.05):
+        self.half_play = None if play is None else [0.5 * float(b) for b in play]
+        self.resolution = float(resolution)
         self.switch_torque = float(switch_torque)
-        self.flank = [1.0] * len(self.half_play)
+        self.flank = [1.0] * (0 if play is None else len(play))
 
     def reset(self, torque: list[float]) -> None:
-        self.flank = [-1.0 if t < 0 else 1.0 for t in torque]
+        """Motor on the flank the present torque loads."""
+        self.flank = [-1.0 if t < 0 else 1.0 for t in torque] if self.half_play is not None else []
 
-    def motor_angle(self, q_link: list[float], torque: list[float]) -> list[float]:
-        """Motor-side angle given the link angle and the torque the gearbox transmits."""
-        s = self.switch_torque
-        self.flank = [1.0 if t > s else -1.0 if t < -s else f for t, f in zip(torque, self.flank)]
-        return [q + f * h for q, f, h in zip(q_link, self.flank, self.half_play)]
-
-
-def quantize(q: list[float], resolution: float) -> list[float]:
-    """Encoder reading: each angle rounded to whole counts."""
-    inv = 1.0 / resolution
-    return [round(x * inv) * resolution for x in q]
+    def read(self, q_link: list[float], torque: list[float]) -> list[float]:
+        """Encoder readings given the link angles and the torques the gearboxes transmit."""
+        q = q_link
+        if self.half_play is not None:
+            s = self.switch_torque
+            self.flank = [1.0 if t > s else -1.0 if t < -s else f for t, f in zip(torque, self.flank)]
+            q = [x + f * h for x, f, h in zip(q, self.flank, self.half_play)]
+        if self.resolution > 0:
+            res = self.resolution
+            inv = 1.0 / res
+            q = [round(x * inv) * res for x in q]
+        return list(q)
 
 
 class VelocityEstimator:

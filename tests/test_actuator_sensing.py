@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gmmcd_env.actuator import ActuatorConfig, Actuators
-from gmmcd_env.sensing import ENCODER_RESOLUTION, Backlash, VelocityEstimator, quantize
+from gmmcd_env.sensing import ENCODER_RESOLUTION, Encoder, VelocityEstimator
 
 
 def test_current_loop_has_the_time_constant_of_25_hz():
@@ -42,21 +42,25 @@ def test_saturation_and_torque_constant():
 def test_quantization_rounds_to_tenth_of_a_degree():
     """Readings are whole multiples of 0.1 deg, within half a count of the truth."""
     q = list(np.random.default_rng(0).uniform(-3, 3, 1000))
-    counts = np.array(quantize(q, ENCODER_RESOLUTION)) / ENCODER_RESOLUTION
+    reading = np.array(Encoder(None, ENCODER_RESOLUTION).read(q, [0.0] * len(q)))
+    counts = reading / ENCODER_RESOLUTION
     np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
-    assert np.abs(np.array(quantize(q, ENCODER_RESOLUTION)) - q).max() <= ENCODER_RESOLUTION / 2 + 1e-12
+    assert np.abs(reading - q).max() <= ENCODER_RESOLUTION / 2 + 1e-12
     assert ENCODER_RESOLUTION == pytest.approx(math.radians(0.1))
 
 
 def test_backlash_offsets_by_half_the_play_on_the_loaded_flank():
     """The motor side leads or lags by half the play depending on the torque's sign, with a dead band."""
     play = math.radians(0.1)
-    backlash = Backlash([play], switch_torque=0.05)
-    backlash.reset([1.0])
-    assert backlash.motor_angle([0.3], [1.0])[0] == pytest.approx(0.3 + play / 2)
-    assert backlash.motor_angle([0.3], [0.02])[0] == pytest.approx(0.3 + play / 2)  # inside the dead band
-    assert backlash.motor_angle([0.3], [-0.2])[0] == pytest.approx(0.3 - play / 2)  # crossed the gap
-    assert backlash.motor_angle([0.3], [-0.01])[0] == pytest.approx(0.3 - play / 2)
+    encoder = Encoder([play], resolution=0.0, switch_torque=0.05)
+    encoder.reset([1.0])
+    assert encoder.read([0.3], [1.0])[0] == pytest.approx(0.3 + play / 2)
+    assert encoder.read([0.3], [0.02])[0] == pytest.approx(0.3 + play / 2)  # inside the dead band
+    assert encoder.read([0.3], [-0.2])[0] == pytest.approx(0.3 - play / 2)  # crossed the gap
+    assert encoder.read([0.3], [-0.01])[0] == pytest.approx(0.3 - play / 2)
+    both = Encoder([play], resolution=ENCODER_RESOLUTION)
+    both.reset([1.0])
+    assert both.read([0.3], [1.0])[0] == pytest.approx(round((0.3 + play / 2) / ENCODER_RESOLUTION) * ENCODER_RESOLUTION)
 
 
 def filter_gain(frequency: float, dt: float = 0.002) -> float:

@@ -13,14 +13,15 @@ TAU_O = 1.0 / DEFAULT_GAIN  # observer time constant, 20 ms
 
 
 def test_residual_follows_a_constant_disturbance_with_first_order_dynamics():
-    """Whatever the joint's inertia, a constant disturbance F gives r_k = F (1 - (1 - K dt)^k): Eq. (8)."""
+    """A constant disturbance F gives r_k = F (1 - (1 - K dt)^k): Eq. (8) discretised."""
     force, torque = 2.0, 0.5
+    m = np.array([[0.3]])  # a joint of constant inertia: no Coriolis term, no gravity
     obs = MomentumObserver(1, DT)
-    obs.reset(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
-    p = 0.0
+    obs.reset(m, np.zeros((1, 1)), np.zeros(1), np.zeros(1), np.zeros(1))
+    v = 0.0
     for k in range(1, 200):
-        p += (torque + force) * DT  # exact momentum of the plant under the held torques
-        r = obs.update(np.array([torque]), np.array([p]), np.zeros(1), None, None)[0]
+        v += (torque + force) * DT / m[0, 0]  # exact velocity under the held torques
+        r = obs.update(np.array([torque]), m, np.zeros((1, 1)), np.zeros(1), None, np.array([v]))[0]
         assert r == pytest.approx(force * (1 - (1 - DEFAULT_GAIN * DT) ** k), rel=1e-9)
     assert abs(r - force) < 1e-6 * force + force * np.exp(-199 * DT / TAU_O)
 
@@ -28,11 +29,12 @@ def test_residual_follows_a_constant_disturbance_with_first_order_dynamics():
 def test_internal_torque_model_is_subtracted_from_the_residual():
     """With a model of part of tau_int, the residual estimates only the rest."""
     obs = MomentumObserver(1, DT, internal_torque=lambda q, qd: np.array([-0.4]))
-    obs.reset(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
-    p = 0.0
+    one, zero = np.eye(1), np.zeros(1)
+    obs.reset(one, np.zeros((1, 1)), zero, zero, zero)
+    v = 0.0
     for _ in range(300):
-        p += (1.0 - 0.4 + 1.5) * DT  # command 1.0, modelled friction -0.4, external 1.5
-        r = obs.update(np.array([1.0]), np.array([p]), np.zeros(1), None, None)[0]
+        v += (1.0 - 0.4 + 1.5) * DT  # unit inertia; command 1.0, modelled friction -0.4, external 1.5
+        r = obs.update(np.array([1.0]), one, np.zeros((1, 1)), zero, zero, np.array([v]))[0]
     assert r == pytest.approx(1.5, rel=1e-4)
 
 
