@@ -102,16 +102,19 @@ def test_torque_constant_error_alone():
     assert_residual_follows(run, factor * run["tau_cmd"], tolerance=0.005)
 
 
-def test_cable_alone():
-    """The residual shows the cable's elastic pull and drag at the true state."""
-    arm, run = rollout(Fidelity.ideal().with_(cable=True))
-    # the cable mass adds a gravity error too: take it from the rigid-body models of both arms
-    heavy = ArmDynamics(urdf_xml(arm.plant_links(model_error=False, cable=True)))
-    cad = ArmDynamics(URDF_PATH)
+def inverse_dynamics_error(run, links):
+    """Nominal (CAD) minus true inverse dynamics along the recorded true motion of an arm with ``links``."""
+    true, cad = ArmDynamics(urdf_xml(links)), ArmDynamics(URDF_PATH)
     q, qd = run["q_true"], run["qd_true"]
     qdd = np.gradient(qd, DT, axis=0)
-    pull = np.array([arm.cable.torque(a, b) for a, b in zip(q, qd)])
-    mass_error = np.array([cad.inverse_dynamics(*s) - heavy.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
+    return np.array([cad.inverse_dynamics(*s) - true.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
+
+
+def test_cable_alone():
+    """The residual shows the cable's elastic pull and drag at the true state, and its mass."""
+    arm, run = rollout(Fidelity.ideal().with_(cable=True))
+    pull = np.array([arm.cable.torque(a, b) for a, b in zip(run["q_true"], run["qd_true"])])
+    mass_error = inverse_dynamics_error(run, arm.plant_links(model_error=False, cable=True))
     assert np.abs(pull).max() > 0.05
     assert_residual_follows(run, pull + mass_error, tolerance=0.01)
 
@@ -119,12 +122,8 @@ def test_cable_alone():
 def test_model_error_alone():
     """The residual shows nominal minus true inverse dynamics along the true motion."""
     arm, run = rollout(Fidelity.ideal().with_(model_error=True))
-    true = ArmDynamics(urdf_xml(arm.plant_links(model_error=True, cable=False)))
-    cad = ArmDynamics(URDF_PATH)
-    q, qd = run["q_true"], run["qd_true"]
-    qdd = np.gradient(qd, DT, axis=0)
-    error = np.array([cad.inverse_dynamics(*s) - true.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
-    assert_residual_follows(run, error, tolerance=0.01)
+    assert_residual_follows(run, inverse_dynamics_error(run, arm.plant_links(model_error=True, cable=False)),
+                            tolerance=0.01)
 
 
 def test_friction_alone():
