@@ -1,9 +1,9 @@
-# Two entry points for a fresh clone: `make demo` (the main job) and `make test`.
+# Two entry points for a fresh clone: `make leaderboard` (the main job: the quick leaderboard) and `make test`.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint clean
+.PHONY: setup leaderboard leaderboard-full demo test lint clean
 
 setup: $(VENV)/.installed
 
@@ -13,8 +13,14 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e ".[dev,plots,rl,minari]"
+	$(BIN)/pip install -q -e ".[dev,rl,minari]"
 	touch $@
+
+leaderboard: setup
+	$(BIN)/gmmcd leaderboard --quick --out out/leaderboard-quick
+
+leaderboard-full: setup
+	$(BIN)/gmmcd leaderboard --out out/leaderboard
 
 demo: setup
 	$(BIN)/gmmcd demo
@@ -26,4 +32,4 @@ lint: setup
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) *.egg-info .pytest_cache
+	rm -rf $(VENV) *.egg-info .pytest_cache out

@@ -133,6 +133,73 @@ def figures_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _detectors(specs: list[str] | None):
+    from detectors import REGISTRY, load_detector
+
+    return [load_detector(spec) for spec in (specs or list(REGISTRY))]
+
+
+def leaderboard_command(args: argparse.Namespace) -> int:
+    """Run the standard benchmark and write the leaderboard."""
+    from eval.benchmark import BENCHMARKS, default_cache
+    from eval.leaderboard import run_leaderboard
+    from eval.report import markdown_table, write_outputs
+
+    name = args.benchmark or ("bench-v0-quick" if args.quick else "bench-v0")
+    if name not in BENCHMARKS:
+        raise ValueError(f"benchmark: expected one of {sorted(BENCHMARKS)}, got {name!r}")
+    detectors = _detectors(args.detector)
+    start = time.perf_counter()
+    result = run_leaderboard(BENCHMARKS[name], detectors, Path(args.cache) if args.cache else default_cache(),
+                             jobs=args.jobs, progress=not args.no_progress)
+    files = write_outputs(result, args.out)
+    print(f"{result.description}\n")
+    print(markdown_table(result.table()))
+    print(f"\nwrote {', '.join(str(p) for p in files.values())} and ROC plots in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def _read_log(path: str):
+    import pandas as pd
+
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"data: no such file {p}")
+    if p.suffix == ".parquet":
+        return pd.read_parquet(p)
+    if p.suffix == ".csv":
+        return pd.read_csv(p)
+    raise ValueError(f"data: expected a .parquet or .csv file, got {p}")
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Score detectors on a recorded log, fitting them on its collision-free part."""
+    from eval.leaderboard import LeaderboardResult, evaluate
+    from eval.report import markdown_table, write_outputs
+
+    data = _read_log(args.data)
+    try:
+        fit_rows = data.eval(args.fit)
+    except Exception as err:  # pandas raises many kinds for a bad expression
+        raise ValueError(f"fit: cannot evaluate {args.fit!r} on the data's columns: {err}") from err
+    if not (hasattr(fit_rows, "dtype") and fit_rows.dtype == bool and fit_rows.shape == (len(data),)):
+        raise ValueError(f"fit: {args.fit!r} must select rows (a boolean expression such as 'episode == 0')")
+    fit_rows = fit_rows.to_numpy()
+    if not fit_rows.any() or fit_rows.all():
+        raise ValueError(f"fit: {args.fit!r} selects {int(fit_rows.sum())} of {len(data)} rows; "
+                         "need a fitting part and a test part")
+    fit, test = data[fit_rows], data[~fit_rows]
+    evaluations = {(name, 0): evaluate(name, det, fit, test) for name, det in _detectors(args.detector)}
+    result = LeaderboardResult(f"data {Path(args.data).name}",
+                               f"{args.data}: fitted on the {len(fit)} rows where {args.fit}, scored on the other "
+                               f"{len(test)}", evaluations)
+    print(markdown_table(result.table()))
+    if args.out:
+        files = write_outputs(result, args.out)
+        print(f"\nwrote {', '.join(str(p) for p in files.values())}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gmmcd", description="Collision detection benchmark on a simulated low-cost arm")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -150,6 +217,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--minari", metavar="NAME", help="also record the rollouts as a Minari dataset (extra 'minari')")
     p.set_defaults(func=collect_command)
 
+    p = sub.add_parser("leaderboard", help="run the standard benchmark and write the leaderboard")
+    p.add_argument("--quick", action="store_true", help="the small version (well under a minute)")
+    p.add_argument("--benchmark", help="benchmark name (default bench-v0, or bench-v0-quick with --quick)")
+    p.add_argument("--detector", action="append", metavar="NAME|module:Class",
+                   help="a registered detector or a dotted path; repeat for several (default: all registered)")
+    p.add_argument("--out", default="leaderboard", help="output directory (replaced whole at the end)")
+    p.add_argument("--cache", help="rollout cache directory (default $GMMCD_CACHE or ~/.cache/gmmcd/rollouts)")
+    p.add_argument("--jobs", type=int, default=0, help="simulation processes (default: one per core)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=leaderboard_command)
+
+    p = sub.add_parser("evaluate", help="score detectors on a recorded log (Parquet or CSV in the dataset layout)")
+    p.add_argument("--data", required=True)
+    p.add_argument("--fit", required=True, metavar="EXPRESSION",
+                   help="pandas expression selecting the collision-free fitting rows, e.g. 'episode == 0'")
+    p.add_argument("--detector", action="append", metavar="NAME|module:Class")
+    p.add_argument("--out", help="also write the leaderboard files there")
+    p.set_defaults(func=evaluate_command)
+
     p = sub.add_parser("figures", help="render the README's figures")
     p.add_argument("--out", default="docs")
     p.add_argument("--seed", type=int, default=0, help="reset seed of the motion (the pushes are scripted)")
@@ -161,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, ImportError) as err:
+    except (ValueError, ImportError, KeyError) as err:
         print(f"gmmcd {args.command}: error: {err}", file=sys.stderr)
         return 2
 

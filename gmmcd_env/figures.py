@@ -12,14 +12,13 @@ from gmmcd_env.pushes import scripted_push
 from gmmcd_env.registration import ENV_ID
 
 
-def _pyplot():
-    try:
-        import matplotlib
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend."""
+    import matplotlib
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as err:  # pragma: no cover - depends on the install
-        raise ImportError("figures need matplotlib: pip install 'gmmcd[plots]'") from err
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -33,7 +32,7 @@ SCENARIO = (
 
 def render_push_frame(path: str | Path, seed: int = 0, arm_seed: int = 0) -> Path:
     """Save a rendered frame (PNG) of the arm in the middle of the scenario's forearm push."""
-    plt = _pyplot()
+    plt = pyplot()
     env = gym.make(ENV_ID, render_mode="rgb_array", arm_seed=arm_seed, episode_seconds=10.0)
     env.reset(seed=seed, options={"pushes": list(SCENARIO)})
     push = SCENARIO[0]
@@ -49,7 +48,7 @@ def render_push_frame(path: str | Path, seed: int = 0, arm_seed: int = 0) -> Pat
 def plot_residual(path: str | Path, seed: int = 0, arm_seed: int = 0, seconds: float = 10.0) -> Path:
     """Save a plot (PNG) of residual vs true external joint torque during the scenario's pushes, on the
     ideal and the low-cost arm (same motion, same pushes)."""
-    plt = _pyplot()
+    plt = pyplot()
     runs = {}
     for fidelity in ("ideal", "low_cost"):
         env = gym.make(ENV_ID, fidelity=fidelity, arm_seed=arm_seed, episode_seconds=seconds)

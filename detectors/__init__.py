@@ -1,0 +1,51 @@
+"""Pluggable collision detectors: the paper's baselines and GMM, and the registry the leaderboard uses.
+
+A user's own detector plugs in by dotted path: ``load_detector("mypkg.module:MyDetector")``, or
+``gmmcd leaderboard --detector mypkg.module:MyDetector``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from detectors.base import Detector, joint_indices
+from detectors.gmm import GMMDetector, bic_elbow
+from detectors.residual import IdentifiedFriction, NominalFriction, TotalResidual
+from detectors.smoothed import LowPassed, LowPassedGMM, LowPassedIDf, LowPassedTR
+
+REGISTRY: dict[str, type[Detector]] = {
+    "TR": TotalResidual,
+    "Nom-f": NominalFriction,
+    "ID-f": IdentifiedFriction,
+    "GMM": GMMDetector,
+    "TR-lp": LowPassedTR,
+    "ID-f-lp": LowPassedIDf,
+    "GMM-lp": LowPassedGMM,
+}
+
+TRACKS = ("paper", "unsupervised", "supervised")
+
+
+def load_detector(spec: str) -> tuple[str, Detector]:
+    """(name, default instance) for a registry name or a ``package.module:ClassName`` path."""
+    if spec in REGISTRY:
+        return spec, REGISTRY[spec]()
+    if ":" not in spec:
+        raise ValueError(f"detector: {spec!r} is neither a registered name ({sorted(REGISTRY)}) "
+                         "nor a 'package.module:ClassName' path")
+    module_name, _, class_name = spec.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"detector: cannot load {spec!r}: {err}") from err
+    if not (isinstance(cls, type) and all(callable(getattr(cls, m, None)) for m in ("fit", "score"))):
+        raise ValueError(f"detector: {spec!r} is not a detector class (it needs fit and score)")
+    track = getattr(cls, "track", None)
+    if track not in TRACKS:
+        raise ValueError(f"detector: {spec!r} must set track to one of {TRACKS}, got {track!r}")
+    return class_name, cls()
+
+
+__all__ = ["REGISTRY", "TRACKS", "Detector", "GMMDetector", "IdentifiedFriction", "LowPassed", "LowPassedGMM",
+           "LowPassedIDf", "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow", "joint_indices",
+           "load_detector"]

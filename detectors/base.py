@@ -1,0 +1,124 @@
+"""The detector protocol: fitted on collision-free data, scoring samples offline and online.
+
+A detector follows scikit-learn's conventions: the constructor only stores parameters,
+``fit(data)`` returns the detector, fitted attributes end in ``_``, ``get_params`` /
+``set_params`` come from ``sklearn.base.BaseEstimator``. Data is a DataFrame in the layout of
+``gmmcd_env.collect`` (columns ``qd1, r1, qd2, r2, ...`` and optionally ``q{i}``, ``tau_cmd{i}``,
+``t``, ``episode``): any number of joints, any sample rate. ``score`` gives one number per row,
+larger meaning more likely a collision; online, ``reset()`` then ``update(obs, info)`` gives the
+same numbers step by step inside the control loop.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, ClassVar
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
+
+# dataset column prefix -> key of the env's info dict
+SIGNALS = {"q": "q", "qd": "qd", "tau_cmd": "tau_cmd", "r": "residual"}
+
+
+def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
+    """The joints i (1-based) for which every column ``{prefix}{i}`` is present, in order."""
+    found = None
+    for prefix in prefixes:
+        pattern = re.compile(rf"^{re.escape(prefix)}(\d+)$")
+        joints = {int(m.group(1)) for c in data.columns if (m := pattern.match(str(c)))}
+        found = joints if found is None else found & joints
+    return sorted(found or ())
+
+
+class Detector(BaseEstimator):
+    """Base class. Subclasses set ``signals`` (the per-joint column prefixes they read) and
+    implement ``_fit(x)`` and ``_score(x)`` on ``x = {prefix: (n, joints) array}``; detectors with
+    memory override ``update`` and ``reset`` and keep ``score`` sequential per episode."""
+
+    track: ClassVar[str] = "unsupervised"
+    signals: ClassVar[tuple[str, ...]] = ("qd", "r")
+
+    def __init__(self, threshold: float | None = None, fit_quantile: float = 0.99):
+        self.threshold = threshold
+        self.fit_quantile = fit_quantile
+
+    # --- offline -----------------------------------------------------------------------------
+    def fit(self, data: pd.DataFrame, y: Any = None) -> Detector:
+        """Learn from collision-free ``data``; set ``threshold_`` to ``threshold`` or else to the
+        ``fit_quantile`` of the detector's own scores on that data."""
+        if not 0.0 < self.fit_quantile < 1.0:
+            raise ValueError(f"fit_quantile: expected a fraction in (0, 1), got {self.fit_quantile!r}")
+        if not isinstance(data, pd.DataFrame):
+            raise ValueError(f"{type(self).__name__}.fit: expected a pandas DataFrame, got {type(data).__name__}")
+        joints = joint_indices(data, self.signals)
+        if not joints:
+            raise ValueError(f"{type(self).__name__}.fit: data has no joint with all of the columns "
+                             + ", ".join(f"{p}<i>" for p in self.signals))
+        self.joints_ = joints
+        x = self._arrays(data)
+        self._fit(x)
+        self.threshold_ = (float(self.threshold) if self.threshold is not None
+                           else float(np.quantile(self._score(x), self.fit_quantile)))
+        self.reset()
+        return self
+
+    def score(self, data: pd.DataFrame) -> np.ndarray:
+        """Collision score of every row (larger = more likely a collision)."""
+        self._check_fitted()
+        return self._score(self._arrays(data))
+
+    def predict(self, data: pd.DataFrame) -> np.ndarray:
+        """The alarm of every row: score above ``threshold_``."""
+        return self.score(data) > self.threshold_
+
+    # --- online ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the past (start of an episode). Memoryless detectors have nothing to forget."""
+
+    def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
+        """Score of the sample the env just returned (reads ``info``; ``obs`` for policies)."""
+        self._check_fitted()
+        x = {p: np.asarray(info[SIGNALS[p]], dtype=float)[self._index][None, :] for p in self.signals}
+        return float(self._score(x)[0])
+
+    def act(self, obs: np.ndarray, info: dict[str, Any]) -> int:
+        """The alarm as an action of the env's ``monitor`` task."""
+        return int(self.update(obs, info) > self.threshold_)
+
+    # --- for subclasses ----------------------------------------------------------------------
+    def _fit(self, x: dict[str, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def _score(self, x: dict[str, np.ndarray]) -> np.ndarray:
+        raise NotImplementedError
+
+    @property
+    def _index(self) -> np.ndarray:
+        return np.asarray(self.joints_) - 1
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "threshold_"):
+            raise NotFittedError(f"{type(self).__name__} is not fitted yet: call fit(collision_free_data) first")
+
+    def _arrays(self, data: pd.DataFrame) -> dict[str, np.ndarray]:
+        """The per-joint signal arrays of ``data`` (n x joints), after checking them."""
+        if not isinstance(data, pd.DataFrame):
+            raise ValueError(f"{type(self).__name__}: expected a pandas DataFrame, got {type(data).__name__}")
+        joints = getattr(self, "joints_", None) or joint_indices(data, self.signals)
+        columns = [f"{p}{i}" for p in self.signals for i in joints]
+        missing = [c for c in columns if c not in data.columns]
+        if missing:
+            raise ValueError(f"{type(self).__name__}: data lacks column(s) {missing} (fitted on joints {joints})")
+        if len(data) == 0:
+            raise ValueError(f"{type(self).__name__}: data has no rows")
+        values = data[columns].to_numpy(dtype=float)
+        bad = ~np.isfinite(values).all(axis=1)
+        if bad.any():
+            cols = [c for c, b in zip(columns, ~np.isfinite(values).all(axis=0)) if b]
+            raise ValueError(f"{type(self).__name__}: {int(bad.sum())} row(s) hold NaN or inf in {cols}; "
+                             "drop or fill them first")
+        n = len(joints)
+        return {p: values[:, k * n : (k + 1) * n] for k, p in enumerate(self.signals)}

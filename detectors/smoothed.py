@@ -1,0 +1,114 @@
+"""Any detector on low-passed signals: trading a few tens of milliseconds of delay for less noise.
+
+On the low-cost arm the residual's noise is broadband (the differentiated 0.1 deg encoder, scaled
+by the observer gain) while a collision lasts at least 0.2 s. Each signal the wrapped detector
+reads therefore passes a causal first-order low-pass, y_k = a_k y_{k-1} + (1 - a_k) x_k with
+a_k = exp(-(t_k - t_{k-1}) / time_constant), started at the first sample of each episode; the
+sample period comes from the ``t`` column (offline) or ``info["t"]`` (online), so any sample rate
+and uneven sampling work. The default 50 ms is a quarter of the shortest push of the benchmark.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.base import clone
+
+from detectors.base import SIGNALS, Detector, joint_indices
+from detectors.gmm import GMMDetector
+from detectors.residual import IdentifiedFriction, TotalResidual
+
+
+class LowPassed(Detector):
+    """The wrapped ``detector`` (default: a fresh ``base``) fitted on and applied to low-passed
+    copies of its signals."""
+
+    track = "unsupervised"
+    base: type[Detector] = IdentifiedFriction
+
+    def __init__(self, detector: Detector | None = None, time_constant: float = 0.05, threshold: float | None = None,
+                 fit_quantile: float = 0.99):
+        super().__init__(threshold, fit_quantile)
+        self.detector = detector
+        self.time_constant = time_constant
+
+    @property
+    def signals(self) -> tuple[str, ...]:  # type: ignore[override]
+        return (self.detector or self.base()).signals
+
+    def fit(self, data: pd.DataFrame, y: Any = None) -> LowPassed:
+        if not (isinstance(self.time_constant, (int, float)) and self.time_constant > 0):
+            raise ValueError(f"time_constant: expected a positive number of seconds, got {self.time_constant!r}")
+        inner = clone(self.detector) if self.detector is not None else self.base()
+        inner.set_params(threshold=self.threshold, fit_quantile=self.fit_quantile)
+        self.detector_ = inner.fit(self._smooth(data))
+        self.joints_, self.threshold_ = inner.joints_, inner.threshold_
+        self.reset()
+        return self
+
+    def score(self, data: pd.DataFrame) -> np.ndarray:
+        self._check_fitted()
+        return self.detector_.score(self._smooth(data))
+
+    def reset(self) -> None:
+        self._state: dict[str, np.ndarray] | None = None
+        self._t: float | None = None
+
+    def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
+        self._check_fitted()
+        keys = [SIGNALS[p] for p in self.signals]
+        if self._state is None:
+            self._state = {k: np.array(info[k], dtype=float) for k in keys}
+        else:
+            a = np.exp(-(float(info["t"]) - self._t) / self.time_constant)
+            for k in keys:
+                self._state[k] = a * self._state[k] + (1.0 - a) * np.asarray(info[k], dtype=float)
+        self._t = float(info["t"])
+        return self.detector_.update(obs, {**info, **self._state})
+
+    def _smooth(self, data: pd.DataFrame) -> pd.DataFrame:
+        """``data`` with every signal column low-passed, episode by episode (in row order)."""
+        if not isinstance(data, pd.DataFrame):
+            raise ValueError(f"LowPassed: expected a pandas DataFrame, got {type(data).__name__}")
+        if len(data) == 0:
+            raise ValueError("LowPassed: data has no rows")
+        if "t" not in data.columns:
+            raise ValueError("LowPassed: data lacks the column 't' (sample times set the filter)")
+        joints = joint_indices(data, self.signals)
+        columns = [f"{p}{i}" for p in self.signals for i in joints]
+        t = data["t"].to_numpy(dtype=float)
+        x = data[columns].to_numpy(dtype=float)
+        episode = data["episode"].to_numpy() if "episode" in data.columns else np.zeros(len(data))
+        start = np.r_[True, episode[1:] != episode[:-1]]
+        step = np.diff(t, prepend=t[:1])
+        if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
+            raise ValueError("LowPassed: the column 't' must be finite and increase within each episode")
+        a = np.exp(-step / self.time_constant)
+        y = np.empty_like(x)
+        # A recursion with a time-varying coefficient: scipy's lfilter needs constant ones, so it is
+        # written out; the row loop costs about a microsecond per sample.
+        for k in range(len(x)):
+            y[k] = x[k] if start[k] else a[k] * y[k - 1] + (1.0 - a[k]) * x[k]
+        out = data.copy()
+        out[columns] = y
+        return out
+
+
+class LowPassedTR(LowPassed):
+    """TR on low-passed residuals."""
+
+    base = TotalResidual
+
+
+class LowPassedIDf(LowPassed):
+    """ID-f on low-passed velocities and residuals."""
+
+    base = IdentifiedFriction
+
+
+class LowPassedGMM(LowPassed):
+    """GMM on low-passed velocities and residuals."""
+
+    base = GMMDetector

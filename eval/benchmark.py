@@ -1,0 +1,145 @@
+"""The standard benchmark: a fixed set of as-built arms, each with collision-free excitation runs to fit
+detectors on and separate pushed test runs to score them on, every seed pinned.
+
+Rollouts are cached as Parquet under a key of their full configuration plus a fingerprint of the
+simulator's source, so adding a detector re-simulates nothing and changing the simulator
+re-simulates everything.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+import gmmcd_env
+from gmmcd_env.dataset import collect
+
+
+@dataclass(frozen=True)
+class Run:
+    """One cached rollout: ``episodes`` episodes from ``reset(seed=seed + k)`` of the env made with ``env``."""
+
+    episodes: int
+    seed: int
+    env: tuple[tuple[str, Any], ...]
+
+    def kwargs(self) -> dict[str, Any]:
+        return dict(self.env)
+
+
+@dataclass(frozen=True)
+class ArmRuns:
+    """The fitting and test rollouts of one as-built arm."""
+
+    arm_seed: int
+    fit: tuple[Run, ...]
+    test: tuple[Run, ...]
+
+
+@dataclass(frozen=True)
+class BenchmarkSpec:
+    """A versioned benchmark: which arms, how much collision-free fitting data, how much test data."""
+
+    name: str
+    arm_seeds: tuple[int, ...]
+    fit_excitation_seeds: tuple[int, ...] = (0, 1, 2)
+    fit_seconds: float = 40.0  # per excitation trajectory (two 20 s periods)
+    test_episodes: int = 3
+    test_seconds: float = 60.0
+    env: dict[str, Any] = field(default_factory=dict)  # extra env kwargs shared by every run
+
+    def arms(self) -> list[ArmRuns]:
+        """Every rollout of the benchmark, seeds pinned: the test seed of arm a is 10000 + 100 a."""
+        out = []
+        for arm in self.arm_seeds:
+            base = {"arm_seed": arm, **self.env}
+            fit = tuple(Run(1, 0, tuple(sorted({**base, "trajectory": "excitation", "pushes": False,
+                                                   "excitation_seed": s, "episode_seconds": self.fit_seconds}.items())))
+                        for s in self.fit_excitation_seeds)
+            test = (Run(self.test_episodes, 10_000 + 100 * arm,
+                        tuple(sorted({"pushes": True, **base, "trajectory": "test",  # env may set a push protocol
+                                      "episode_seconds": self.test_seconds}.items()))),)
+            out.append(ArmRuns(arm, fit, test))
+        return out
+
+    def describe(self) -> str:
+        return (f"{self.name}: arms {list(self.arm_seeds)}; fit on excitation trajectories {list(self.fit_excitation_seeds)} "
+                f"x {self.fit_seconds:.0f} s without pushes; test on {self.test_episodes} x {self.test_seconds:.0f} s "
+                f"of the test motion with random pushes" + (f"; env {self.env}" if self.env else ""))
+
+
+BENCHMARKS = {
+    "bench-v0": BenchmarkSpec("bench-v0", arm_seeds=(0, 1, 2, 3, 4, 5)),
+    "bench-v0-quick": BenchmarkSpec("bench-v0-quick", arm_seeds=(0, 1), fit_excitation_seeds=(0,), fit_seconds=30.0,
+                                    test_episodes=1, test_seconds=60.0),
+}
+
+
+def simulator_fingerprint() -> str:
+    """Hash of the simulator's source and assets: cached rollouts are valid only for the same one."""
+    root = Path(gmmcd_env.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted([*root.glob("*.py"), *root.glob("assets/*")]):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def default_cache() -> Path:
+    """``$GMMCD_CACHE`` or the user cache directory."""
+    if "GMMCD_CACHE" in os.environ:
+        return Path(os.environ["GMMCD_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "gmmcd" / "rollouts"
+
+
+def cache_path(run: Run, cache: Path) -> Path:
+    key = json.dumps({"run": asdict(run), "simulator": simulator_fingerprint()}, sort_keys=True, default=repr)
+    return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.parquet"
+
+
+def _simulate(run: Run, path: Path) -> Path:
+    frame = collect(episodes=run.episodes, seed=run.seed, **run.kwargs())
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(f".{os.getpid()}.partial")
+    frame.to_parquet(partial, index=False)
+    partial.replace(path)  # a cache entry appears whole or not at all
+    return path
+
+
+def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0,
+                    progress: Callable[[int], None] | None = None) -> dict[Run, Path]:
+    """Simulate the runs missing from ``cache`` (in ``jobs`` processes; 0 = one per core)."""
+    paths = {run: cache_path(run, cache) for run in runs}
+    missing = [run for run, path in paths.items() if not path.exists()]
+    if missing:
+        workers = min(len(missing), jobs or os.cpu_count() or 1)
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                for _ in pool.map(_simulate, missing, [paths[r] for r in missing]):
+                    if progress:
+                        progress(1)
+        else:
+            for run in missing:
+                _simulate(run, paths[run])
+                if progress:
+                    progress(1)
+    return paths
+
+
+def load(runs: tuple[Run, ...], paths: dict[Run, Path]) -> pd.DataFrame:
+    """The runs' rollouts as one frame, episodes renumbered 0.. in order."""
+    frames, offset = [], 0
+    for run in runs:
+        frame = pd.read_parquet(paths[run])
+        frame["episode"] += offset
+        offset = int(frame["episode"].max()) + 1
+        frames.append(frame)
+    return pd.concat(frames, ignore_index=True)

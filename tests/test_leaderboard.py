@@ -1,0 +1,389 @@
+"""The benchmark pipeline on a tiny benchmark: pinned seeds, rollout cache, leaderboard table, outputs, bad input, CLI."""
+
+import pathlib
+import re
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import eval.benchmark
+import eval.report
+from detectors import REGISTRY, GMMDetector, TotalResidual, load_detector
+from eval import BenchmarkSpec, evaluate, run_leaderboard, write_outputs
+from eval.benchmark import cache_path, ensure_rollouts, load
+from gmmcd_env.cli import main
+from gmmcd_env.dataset import collect
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+TINY = BenchmarkSpec("tiny", arm_seeds=(0,), fit_excitation_seeds=(0,), fit_seconds=10.0, test_episodes=1,
+                     test_seconds=20.0)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("bench") / "cache"
+
+
+@pytest.fixture(scope="module")
+def result(cache):
+    return run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=cache, jobs=1, progress=False)
+
+
+@pytest.fixture(scope="module")
+def frames(result, cache):
+    """The tiny benchmark's fitting and test data (from the cache the leaderboard filled)."""
+    arm = TINY.arms()[0]
+    paths = ensure_rollouts([*arm.fit, *arm.test], cache, jobs=1)
+    return load(arm.fit, paths), load(arm.test, paths)
+
+
+def snapshot(directory):
+    return {p.relative_to(directory): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+# --- the table -------------------------------------------------------------------------------------------------------
+
+
+def test_table_one_row_per_detector(result):
+    """One row per detector with the public columns, rates in [0, 1], sorted by FP at 90 % TP."""
+    table = result.table()
+    assert sorted(table.detector) == ["GMM", "TR"]
+    for column in ("detector", "track", "fp_at_tp90", "auc", "median_delay_ms", "event_recall", "fp_at_tp90_std"):
+        assert column in table.columns
+    assert set(table.track) == {"paper"}
+    for column in ("fp_at_tp90", "auc", "event_recall"):
+        assert table[column].between(0.0, 1.0).all(), column
+    assert (table.fp_at_tp90_std >= 0).all()
+    assert (table.median_delay_ms.dropna() >= 0).all()
+    assert table.fp_at_tp90.is_monotonic_increasing
+    assert (table.auc > 0.5).all()  # both detectors see the pushes better than chance
+
+
+def test_table_matches_per_arm(result):
+    """With one arm the table's headline equals that arm's ROC figure and the spread is zero."""
+    table = result.table().set_index("detector")
+    for name in ("TR", "GMM"):
+        ev = result.evaluations[(name, 0)]
+        assert table.loc[name, "fp_at_tp90"] == pytest.approx(ev.roc.fp_at_tp(0.9))
+        assert table.loc[name, "auc"] == pytest.approx(ev.roc.auc)
+        assert table.loc[name, "fp_at_tp90_std"] == 0.0
+        assert ev.summary["tp_rate"] >= 0.9 - 1e-12  # the threshold reaches the target on its arm
+
+
+# --- seeds and the cache ---------------------------------------------------------------------------------------------
+
+
+def test_seeds_are_pinned():
+    """spec.arms() gives the same runs every time; different arms get different test seeds."""
+    spec = BenchmarkSpec("two", arm_seeds=(0, 1))
+    assert spec.arms() == spec.arms()
+    a, b = spec.arms()
+    assert a.test[0].seed != b.test[0].seed
+    assert dict(a.test[0].env)["arm_seed"] == 0 and dict(b.test[0].env)["arm_seed"] == 1
+    assert [dict(r.env)["excitation_seed"] for r in a.fit] == [0, 1, 2]
+
+
+def test_cache_is_reused(result, cache, monkeypatch):
+    """A second run on the same spec and cache simulates nothing and gives the identical table."""
+    assert len(list(cache.glob("*.parquet"))) == 2 and not list(cache.glob("*.partial"))
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated a cached run")
+
+    monkeypatch.setattr(eval.benchmark, "_simulate", no_simulation)
+    again = run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=cache, jobs=1, progress=False)
+    pd.testing.assert_frame_equal(again.table(), result.table())
+
+
+def test_cache_key(tmp_path, monkeypatch):
+    """The cache key changes with an env kwarg and with the simulator's fingerprint."""
+    run0 = BenchmarkSpec("a", arm_seeds=(0,)).arms()[0].fit[0]
+    run1 = BenchmarkSpec("a", arm_seeds=(1,)).arms()[0].fit[0]
+    assert dict(run0.env) == {**dict(run1.env), "arm_seed": 0}
+    assert cache_path(run0, tmp_path) != cache_path(run1, tmp_path)
+    assert cache_path(run0, tmp_path) == cache_path(run0, tmp_path)
+    before = cache_path(run0, tmp_path)
+    monkeypatch.setattr(eval.benchmark, "simulator_fingerprint", lambda: "another-simulator")
+    assert cache_path(run0, tmp_path) != before
+
+
+# --- outputs ---------------------------------------------------------------------------------------------------------
+
+
+def test_write_outputs(result, tmp_path):
+    """CSV, Markdown, one ROC PNG per detector plus the overlay, and a self-contained HTML report."""
+    out = tmp_path / "out"
+    write_outputs(result, out)
+    table = result.table()
+    csv = pd.read_csv(out / "leaderboard.csv")
+    assert list(csv.detector) == list(table.detector)
+    np.testing.assert_allclose(csv.fp_at_tp90, table.fp_at_tp90)
+    md = (out / "leaderboard.md").read_text()
+    lines = [line for line in md.splitlines() if line.strip()]
+    assert all(line.startswith("|") for line in lines) and re.match(r"^\|[ :|-]+\|$", lines[1])
+    for name in table.detector:
+        assert name in md
+    for png in ["roc_all.png", "roc_tr.png", "roc_gmm.png"]:
+        assert (out / png).read_bytes()[:8] == PNG_MAGIC, png
+    report = (out / "report.html").read_text()
+    assert "http://" not in report and "https://" not in report and 'src="file' not in report
+    images = re.findall(r"<img[^>]*>", report)
+    assert len(images) == 3
+    assert all('src="data:image/png;base64,' in img for img in images)
+    for name in table.detector:
+        assert f"<td>{name}</td>" in report
+
+
+def test_write_outputs_replaces_the_directory(result, tmp_path):
+    """Writing again replaces the directory whole: a stray file from before disappears."""
+    out = tmp_path / "out"
+    write_outputs(result, out)
+    (out / "stray.txt").write_text("old")
+    write_outputs(result, out)
+    assert not (out / "stray.txt").exists()
+    assert (out / "leaderboard.csv").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def _fail(*args, **kwargs):
+    raise RuntimeError("plotting failed")
+
+
+def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch):
+    """A write failing midway leaves no `out` (none was there) and no temporary directory."""
+    out = tmp_path / "out"
+    monkeypatch.setattr(eval.report, "plot_all", _fail)
+    with pytest.raises(RuntimeError, match="plotting failed"):
+        write_outputs(result, out)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_keeps_the_earlier_output(result, tmp_path, monkeypatch):
+    """A write failing midway leaves an earlier run's `out` untouched, with nothing beside it."""
+    out = tmp_path / "out"
+    write_outputs(result, out)
+    (out / "mine.txt").write_text("kept")
+    before = snapshot(out)
+    monkeypatch.setattr(eval.report, "plot_all", _fail)
+    with pytest.raises(RuntimeError, match="plotting failed"):
+        write_outputs(result, out)
+    assert snapshot(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_failed_swap_keeps_the_earlier_output(result, tmp_path, monkeypatch):
+    """If moving the new output into place fails, the earlier run's `out` is still there, untouched."""
+    out = tmp_path / "out"
+    write_outputs(result, out)
+    before = snapshot(out)
+    rename = pathlib.Path.rename
+
+    def failing_rename(self, target):
+        if self.name.startswith(".out-") and not self.name.endswith("-old"):  # the new output's temporary dir
+            raise OSError("rename failed")
+        return rename(self, target)
+
+    monkeypatch.setattr(pathlib.Path, "rename", failing_rename)
+    with pytest.raises(OSError, match="rename failed"):
+        write_outputs(result, out)
+    monkeypatch.undo()
+    assert out.is_dir() and snapshot(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+# --- evaluate() bad input --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("column", ["in_collision", "t"])
+def test_evaluate_missing_column(frames, column):
+    """Test data without `in_collision` or `t` is a ValueError naming the column."""
+    fit, test = frames
+    with pytest.raises(ValueError, match=f"lacks column.*'{column}'"):
+        evaluate("TR", TotalResidual(), fit, test.drop(columns=column))
+
+
+@pytest.mark.parametrize("column", ["in_collision", "t"])
+def test_evaluate_nan_rows(frames, column):
+    """NaN in `t` or `in_collision` is a ValueError naming the NaN rows."""
+    fit, test = frames
+    test = test.copy()
+    test[column] = test[column].astype(object if column == "in_collision" else float)
+    test.loc[[3, 10], column] = np.nan
+    with pytest.raises(ValueError, match="2 row.*NaN"):
+        evaluate("TR", TotalResidual(), fit, test)
+
+
+def test_evaluate_nan_episode(frames):
+    """A NaN episode label is a ValueError naming the problem (not an IndexError from deep inside)."""
+    fit, test = frames
+    test = test.astype({"episode": float})
+    test.loc[500, "episode"] = np.nan
+    with pytest.raises(ValueError, match="(?i)nan|episode"):
+        evaluate("TR", TotalResidual(), fit, test)
+
+
+def test_evaluate_single_class(frames):
+    """Test data whose labels are all False is a ValueError naming the single class."""
+    fit, test = frames
+    with pytest.raises(ValueError, match="single class"):
+        evaluate("TR", TotalResidual(), fit, test.assign(in_collision=False))
+
+
+def test_evaluate_fit_data_with_collisions(frames):
+    """Fitting data that holds collisions is a ValueError: detectors fit on collision-free data only."""
+    fit, test = frames
+    fit = fit.copy()
+    fit.loc[100:104, "in_collision"] = True
+    with pytest.raises(ValueError, match="5 collision sample"):
+        evaluate("TR", TotalResidual(), fit, test)
+
+
+@pytest.mark.parametrize("cls", [TotalResidual, GMMDetector])
+def test_unfitted_detector(frames, cls):
+    """Scoring before fit is a clear error (NotFittedError, a ValueError) saying to call fit."""
+    _, test = frames
+    with pytest.raises(ValueError, match="not fitted"):
+        cls().score(test)
+
+
+# --- the command line ------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    """A recorded log: a collision-free excitation episode 0, then a pushed test episode 1."""
+    fit = collect(episodes=1, seed=0, trajectory="excitation", pushes=False, episode_seconds=6)
+    test = collect(episodes=1, seed=7, episode_seconds=12).assign(episode=1)
+    assert not fit.in_collision.any() and test.in_collision.any() and not test.in_collision.all()
+    path = tmp_path_factory.mktemp("log") / "log.parquet"
+    pd.concat([fit, test], ignore_index=True).to_parquet(path, index=False)
+    return path
+
+
+def test_cli_evaluate(log, tmp_path, capsys):
+    """`gmmcd evaluate` fits on the selected rows, prints the table of every registered detector and writes the CSV."""
+    out = tmp_path / "out"
+    assert main(["evaluate", "--data", str(log), "--fit", "episode == 0", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for name in REGISTRY:
+        assert re.search(rf"\|\s*{re.escape(name)}\s*\|", printed), name
+    csv = pd.read_csv(out / "leaderboard.csv")
+    assert sorted(csv.detector) == sorted(REGISTRY)
+    assert csv.fp_at_tp90.between(0, 1).all()
+
+
+@pytest.mark.parametrize("fit, match", [("episode == 5", "selects 0 of"), ("episode >= 0", r"selects (\d+) of \1 "),
+                                        ("bogus_column > 0", "bogus_column"), ("1 - episode", "boolean")])
+def test_cli_evaluate_bad_fit(log, tmp_path, capsys, fit, match):
+    """A --fit selecting nothing or naming an unknown column exits 2 with a message, writing nothing."""
+    out = tmp_path / "out"
+    assert main(["evaluate", "--data", str(log), "--fit", fit, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and re.search(match, err)
+    assert not out.exists()
+
+
+def test_cli_evaluate_csv(log, tmp_path, capsys):
+    """The same log as CSV is scored like the Parquet one."""
+    csv_log = tmp_path / "log.csv"
+    pd.read_parquet(log).to_csv(csv_log, index=False)
+    assert main(["evaluate", "--data", str(csv_log), "--fit", "episode == 0", "--detector", "TR",
+                 "--out", str(tmp_path / "a")]) == 0
+    assert main(["evaluate", "--data", str(log), "--fit", "episode == 0", "--detector", "TR",
+                 "--out", str(tmp_path / "b")]) == 0
+    a, b = pd.read_csv(tmp_path / "a" / "leaderboard.csv"), pd.read_csv(tmp_path / "b" / "leaderboard.csv")
+    np.testing.assert_allclose(a.fp_at_tp90, b.fp_at_tp90, rtol=1e-9)
+    np.testing.assert_allclose(a.event_recall, b.event_recall, rtol=1e-9)
+
+
+def test_cli_evaluate_log_without_push_ids(log, tmp_path, capsys):
+    """A log without push_id / push_kind / push_target is scored or refused with exit 2 naming push_id: no crash."""
+    bare = tmp_path / "bare.parquet"
+    pd.read_parquet(log).drop(columns=["push_id", "push_kind", "push_target"]).to_parquet(bare, index=False)
+    out = tmp_path / "out"
+    code = main(["evaluate", "--data", str(bare), "--fit", "episode == 0", "--detector", "TR", "--out", str(out)])
+    if code == 2:
+        assert "push_id" in capsys.readouterr().err and not out.exists()
+    else:
+        assert code == 0 and (out / "leaderboard.csv").exists()
+
+
+def test_cli_evaluate_bad_file(tmp_path, capsys):
+    """A missing file or a .txt file exits 2 with a message naming the problem, writing nothing."""
+    out = tmp_path / "out"
+    assert main(["evaluate", "--data", str(tmp_path / "missing.parquet"), "--fit", "episode == 0",
+                 "--out", str(out)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    text = tmp_path / "log.txt"
+    text.write_text("episode,t\n0,0.0\n")
+    assert main(["evaluate", "--data", str(text), "--fit", "episode == 0", "--out", str(out)]) == 2
+    assert ".parquet or .csv" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cli_leaderboard_unknown_benchmark(tmp_path, capsys):
+    """`gmmcd leaderboard --benchmark nope` exits 2 naming the benchmark, writing nothing."""
+    out = tmp_path / "out"
+    assert main(["leaderboard", "--benchmark", "nope", "--out", str(out), "--cache", str(tmp_path / "c"),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "'nope'" in err and "bench-v0" in err
+    assert not out.exists()
+
+
+def _cli_leaderboard(out, cache, *detectors):
+    args = ["leaderboard", "--benchmark", "tiny", "--out", str(out), "--cache", str(cache), "--no-progress",
+            "--jobs", "1"]
+    for d in detectors:
+        args += ["--detector", d]
+    return main(args)
+
+
+def test_cli_leaderboard(result, cache, tmp_path, capsys, monkeypatch):
+    """`gmmcd leaderboard --benchmark tiny --detector TR` writes the outputs for that detector."""
+    monkeypatch.setitem(eval.benchmark.BENCHMARKS, "tiny", TINY)
+    out = tmp_path / "out"
+    assert _cli_leaderboard(out, cache, "TR") == 0
+    assert "TR" in capsys.readouterr().out
+    for name in ("leaderboard.csv", "leaderboard.md", "report.html", "roc_all.png", "roc_tr.png"):
+        assert (out / name).exists(), name
+    csv = pd.read_csv(out / "leaderboard.csv")
+    assert list(csv.detector) == ["TR"]
+    expected = result.table().set_index("detector").loc["TR"]
+    assert csv.fp_at_tp90.iloc[0] == pytest.approx(expected.fp_at_tp90)
+
+
+USER_DETECTOR = '''
+import numpy as np
+
+from detectors import Detector
+
+
+class LargestVelocityResidual(Detector):
+    """A user's detector: the largest |r_i * (1 + |qd_i|)| over joints, scaled on the fitting data."""
+
+    track = "unsupervised"
+
+    def _fit(self, x):
+        self.scale_ = np.abs(x["r"] * (1 + np.abs(x["qd"]))).std(axis=0)
+
+    def _score(self, x):
+        return (np.abs(x["r"] * (1 + np.abs(x["qd"]))) / self.scale_).max(axis=1)
+'''
+
+
+def test_cli_user_detector(result, cache, tmp_path, capsys, monkeypatch):
+    """A detector given by dotted path appears on the leaderboard with its own track."""
+    (tmp_path / "my_gmmcd_plugin.py").write_text(textwrap.dedent(USER_DETECTOR))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(eval.benchmark.BENCHMARKS, "tiny", TINY)
+    out = tmp_path / "out"
+    assert _cli_leaderboard(out, cache, "TR", "my_gmmcd_plugin:LargestVelocityResidual") == 0
+    csv = pd.read_csv(out / "leaderboard.csv").set_index("detector")
+    assert sorted(csv.index) == ["LargestVelocityResidual", "TR"]
+    assert csv.loc["LargestVelocityResidual", "track"] == "unsupervised"
+    assert csv.loc["TR", "track"] == "paper"
+    assert 0.0 <= csv.loc["LargestVelocityResidual", "fp_at_tp90"] <= 1.0
+    assert (out / "roc_largestvelocityresidual.png").read_bytes()[:8] == PNG_MAGIC
