@@ -19,7 +19,6 @@ U_k the upper-triangular Cholesky factor of the precision (scikit-learn's ``prec
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
@@ -97,11 +96,24 @@ class GMMDetector(Detector):
         self._joint_index = np.asarray(self.joints_) - 1
 
     def log_density(self, qd: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """log rho_i of each sample and joint (n x joints), equal to the mixtures' score_samples."""
+        """log rho_i of each sample and joint (n x joints), equal to the mixtures' score_samples.
+
+        In place on (n x joints x K) arrays, with the max-shifted log-sum-exp written out: scipy's
+        general logsumexp costs as much again here."""
         d0 = qd[:, :, None] - self._m0
         d1 = r[:, :, None] - self._m1
-        y0, y1 = d0 * self._u00, d0 * self._u01 + d1 * self._u11
-        return logsumexp(self._const - (y0 * y0 + y1 * y1), axis=2)
+        y1 = d0 * self._u01
+        d1 *= self._u11
+        y1 += d1
+        d0 *= self._u00
+        d0 *= d0
+        y1 *= y1
+        y1 += d0
+        lp = np.subtract(self._const, y1, out=y1)
+        peak = lp.max(axis=2, keepdims=True)
+        lp -= peak
+        np.exp(lp, out=lp)
+        return np.log(lp.sum(axis=2)) + peak[:, :, 0]
 
     def _score(self, x: dict[str, np.ndarray]) -> np.ndarray:
         return -self.log_density(x["qd"], x["r"]).min(axis=1)

@@ -85,6 +85,7 @@ class LowPassed(Detector):
         step = np.diff(t, prepend=t[:1])
         if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
             raise ValueError("LowPassed: the column 't' must be finite and increase within each episode")
+        step[start] = 0.0  # an episode's first sample starts the filter; the gap before it is meaningless
         a = np.exp(-step / self.time_constant)
         y = np.empty_like(x)
         # A recursion with a time-varying coefficient: scipy's lfilter needs constant ones, so it is

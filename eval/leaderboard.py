@@ -2,7 +2,9 @@
 
 Per arm, each detector is fitted on that arm's fitting runs and scored on its test runs; the
 headline is the FP rate at 90 % TP of the duration-weighted ROC (threshold chosen per arm), then
-averaged over arms with its spread. Event figures use the same per-arm threshold.
+averaged over arms with its spread. Event figures use the same per-arm threshold, and again (the
+``*_fp5`` columns) the threshold that keeps the FP rate at 5 %, where alarms are rare enough for
+delays to mean something.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from eval.events import alarm_summary, breakdown, push_events
 from eval.metrics import Roc, roc, sample_durations
 
 TARGET_TP = 0.9
+LOW_FP = 0.05  # the secondary operating point: TP rate at 5 % FP
 REQUIRED = ("t", "in_collision")
 
 
@@ -36,10 +39,11 @@ class Evaluation:
     events: pd.DataFrame
     by_kind: pd.DataFrame
     by_target: pd.DataFrame
+    events_fp5: pd.DataFrame  # the same pushes at the 5 % FP threshold
 
     def row(self) -> dict[str, float | str]:
         return {"detector": self.detector, "track": self.track, "fp_at_tp90": self.roc.fp_at_tp(TARGET_TP),
-                "auc": self.roc.auc, **self.summary}
+                "tp_at_fp5": self.roc.tp_at_fp(LOW_FP), "auc": self.roc.auc, **self.summary}
 
 
 def check_test_data(data: pd.DataFrame) -> None:
@@ -76,12 +80,14 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame) -> Eval
     curve = roc(score, truth, weight)
     threshold = curve.threshold_at_tp(TARGET_TP)
     alarm = score >= threshold
-    events = push_events(test, alarm) if "push_id" in test else pd.DataFrame(columns=["detected", "delay_ms"])
+    no_events = pd.DataFrame(columns=["detected", "delay_ms"])
+    events = push_events(test, alarm) if "push_id" in test else no_events
+    quiet = push_events(test, score >= curve.threshold_at_fp(LOW_FP)) if "push_id" in test else no_events
     has_kinds = "push_kind" in test and "push_target" in test and len(events)
     return Evaluation(name, getattr(model, "track", "unsupervised"), curve, threshold,
                       alarm_summary(test, alarm, weight), events,
                       breakdown(test, alarm, weight, events, "kind") if has_kinds else pd.DataFrame(),
-                      breakdown(test, alarm, weight, events, "target") if has_kinds else pd.DataFrame())
+                      breakdown(test, alarm, weight, events, "target") if has_kinds else pd.DataFrame(), quiet)
 
 
 @dataclass
@@ -101,14 +107,19 @@ class LeaderboardResult:
         rows = []
         for name, g in arms.groupby("detector", sort=False):
             events = pd.concat([ev.events for (d, _), ev in self.evaluations.items() if d == name], ignore_index=True)
+            quiet = pd.concat([ev.events_fp5 for (d, _), ev in self.evaluations.items() if d == name],
+                              ignore_index=True)
             rows.append({
                 "detector": name, "track": g.track.iloc[0],
                 "fp_at_tp90": g.fp_at_tp90.mean(), "fp_at_tp90_std": g.fp_at_tp90.std(ddof=0),
                 "fp_at_tp90_min": g.fp_at_tp90.min(), "fp_at_tp90_max": g.fp_at_tp90.max(),
-                "auc": g.auc.mean(), "auc_std": g.auc.std(ddof=0),
+                "tp_at_fp5": g.tp_at_fp5.mean(), "auc": g.auc.mean(), "auc_std": g.auc.std(ddof=0),
                 "median_delay_ms": float(events.delay_ms.median()) if len(events) and events.detected.any() else np.nan,
                 "event_recall": float(events.detected.mean()) if len(events) else np.nan,
-                "false_alarms_per_min": g.false_alarms_per_min.mean(), "arms": len(g),
+                "false_alarms_per_min": g.false_alarms_per_min.mean(),
+                "event_recall_fp5": float(quiet.detected.mean()) if len(quiet) else np.nan,
+                "median_delay_ms_fp5": float(quiet.delay_ms.median()) if len(quiet) and quiet.detected.any() else np.nan,
+                "arms": len(g),
             })
         return pd.DataFrame(rows).sort_values("fp_at_tp90", kind="stable").reset_index(drop=True)
 

@@ -73,6 +73,22 @@ class Roc:
         t0, t1, f0, f1 = self.tpr[k - 1], self.tpr[k], self.fpr[k - 1], self.fpr[k]
         return float(f0 + (f1 - f0) * (target - t0) / (t1 - t0))
 
+    def tp_at_fp(self, target: float = 0.05) -> float:
+        """Highest TP rate with FP rate at most ``target``, linearly interpolated on the ROC."""
+        if not 0.0 <= target <= 1.0:
+            raise ValueError(f"target: expected an FP rate in [0, 1], got {target!r}")
+        k = int(np.flatnonzero(self.fpr <= target + 1e-12)[-1])  # fpr[0] = 0, so never empty
+        if self.fpr[k] >= target - 1e-12 or k == len(self.fpr) - 1:
+            return float(self.tpr[k])
+        f0, f1, t0, t1 = self.fpr[k], self.fpr[k + 1], self.tpr[k], self.tpr[k + 1]
+        return float(t0 + (t1 - t0) * (target - f0) / (f1 - f0))
+
+    def threshold_at_fp(self, target: float = 0.05) -> float:
+        """The lowest threshold whose alarm (score >= threshold) keeps the FP rate at most ``target``."""
+        if not 0.0 <= target <= 1.0:
+            raise ValueError(f"target: expected an FP rate in [0, 1], got {target!r}")
+        return float(self.thresholds[np.flatnonzero(self.fpr <= target + 1e-12)[-1]])
+
     def threshold_at_tp(self, target: float = 0.9) -> float:
         """The highest threshold whose alarm (score >= threshold) reaches TP rate ``target``."""
         return float(self.thresholds[self._index_at(target)])

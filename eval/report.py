@@ -20,8 +20,8 @@ from eval.leaderboard import TARGET_TP, LeaderboardResult
 from gmmcd_env.figures import pyplot
 
 TPR_GRID = np.linspace(0.0, 1.0, 101)
-COLUMNS_SHOWN = ["detector", "track", "fp_at_tp90", "fp_at_tp90_std", "auc", "median_delay_ms", "event_recall",
-                 "false_alarms_per_min"]
+COLUMNS_SHOWN = ["detector", "track", "fp_at_tp90", "fp_at_tp90_std", "tp_at_fp5", "auc", "median_delay_ms",
+                 "event_recall", "false_alarms_per_min", "event_recall_fp5", "median_delay_ms_fp5"]
 
 
 def slug(name: str) -> str:
@@ -31,11 +31,13 @@ def slug(name: str) -> str:
 def markdown_table(table: pd.DataFrame) -> str:
     """The leaderboard as a Markdown table (rates in %)."""
     shown = table[COLUMNS_SHOWN].copy()
-    for c in ("fp_at_tp90", "fp_at_tp90_std", "event_recall"):
+    for c in ("fp_at_tp90", "fp_at_tp90_std", "tp_at_fp5", "event_recall", "event_recall_fp5"):
         shown[c] = 100 * shown[c]
-    shown = shown.rename(columns={"fp_at_tp90": "FP@TP90 %", "fp_at_tp90_std": "± over arms", "auc": "AUC",
+    shown = shown.rename(columns={"fp_at_tp90": "FP@TP90 %", "fp_at_tp90_std": "± over arms", "tp_at_fp5": "TP@FP5 %",
+                                  "auc": "AUC",
                                   "median_delay_ms": "median delay ms", "event_recall": "event recall %",
-                                  "false_alarms_per_min": "false alarms /min"})
+                                  "false_alarms_per_min": "false alarms /min", "event_recall_fp5": "recall @FP5 %",
+                                  "median_delay_ms_fp5": "delay ms @FP5"})
     return shown.to_markdown(index=False, floatfmt=".3g")
 
 
@@ -93,8 +95,9 @@ def html_report(result: LeaderboardResult, table: pd.DataFrame, images: dict[str
         f"<h1>gmmcd leaderboard: {html.escape(result.name)}</h1>",
         f"<p>{html.escape(result.description)}.</p>",
         "<p>Headline: FP rate at 90 % TP rate of the duration-weighted ROC (Eq. 14), the threshold chosen per "
-        "arm, averaged over arms (± its standard deviation). Event figures use that threshold: a push is "
-        "detected when an alarm rises while it holds the force above 1.5 N; the delay runs from that onset.</p>",
+        "arm, averaged over arms (± its standard deviation); TP@FP5 is the TP rate at 5 % FP. Event figures use "
+        "the 90 % TP threshold: a push is detected when the alarm is on while it holds the force above 1.5 N; "
+        "the delay runs from that onset.</p>",
         table.to_html(**fmt),
         "<h2>ROC curves</h2>", *(_image(p) for p in images.values()),
         "<h2>By push kind (pooled over arms)</h2>", by_kind.to_html(**fmt) if len(by_kind) else "<p>none</p>",

@@ -356,3 +356,29 @@ def test_sample_durations_nan_episode():
     """A NaN episode label is a ValueError, like a NaN time (not an IndexError)."""
     with pytest.raises(ValueError):
         sample_durations(np.array([0.0, 0.1, 0.2, 0.3]), np.array([0.0, 0.0, np.nan, np.nan]))
+
+
+def test_tp_at_fp_interpolates_linearly():
+    """tp_at_fp reads the ROC at a given FP rate: on a point, and between two points linearly."""
+    from eval.metrics import Roc
+
+    curve = Roc(np.array([0.0, 0.0, 0.2, 0.6, 1.0]), np.array([0.0, 0.5, 0.8, 1.0, 1.0]),
+                np.array([np.inf, 3.0, 2.0, 1.0, 0.0]))
+    assert curve.tp_at_fp(0.0) == 0.5
+    assert curve.tp_at_fp(0.2) == 0.8
+    assert curve.tp_at_fp(0.4) == pytest.approx(0.9)
+    assert curve.tp_at_fp(0.1) == pytest.approx(0.65)
+    with pytest.raises(ValueError, match="FP rate"):
+        curve.tp_at_fp(1.5)
+
+
+def test_threshold_at_fp_keeps_the_fp_rate():
+    """threshold_at_fp gives the lowest threshold whose alarm keeps the FP rate at or below the target."""
+    score = np.array([0.1, 0.4, 0.35, 0.8, 0.2, 0.9])
+    truth = np.array([False, False, True, True, False, True])
+    curve = roc(score, truth, np.ones(6))
+    threshold = curve.threshold_at_fp(1 / 3)
+    fp = ((score >= threshold) & ~truth).sum() / (~truth).sum()
+    assert fp <= 1 / 3
+    lower = score[score < threshold].max()
+    assert ((score >= lower) & ~truth).sum() / (~truth).sum() > 1 / 3
