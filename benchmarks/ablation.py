@@ -30,8 +30,9 @@ VARIANTS = {
     "no friction": {"fidelity": LOW_COST.with_(friction=False)},
     "no model error, no cable": {"fidelity": LOW_COST.with_(model_error=False, cable=False)},
     "ideal": {"fidelity": Fidelity.ideal()},
+    # the fitting runs keep pushes=False: a push protocol only reaches the test runs
     "low_cost, observable pushes on link3/link4/ee": {
-        "pushes_config": PushConfig(unobservable_fraction=0.0, target_weights=(0.0, 0.0, 1.0, 1.0, 1.0))},
+        "pushes": PushConfig(unobservable_fraction=0.0, target_weights=(0.0, 0.0, 1.0, 1.0, 1.0))},
 }
 
 
@@ -47,11 +48,7 @@ def main() -> None:
     cache = Path(args.cache) if args.cache else default_cache()
     rows = []
     for label, change in VARIANTS.items():
-        env = {k: v for k, v in change.items() if k != "pushes_config"}
-        if "pushes_config" in change:
-            env["pushes"] = change["pushes_config"]
-        spec = replace(base, name=label, env=env)
-        # the fitting runs pass pushes=False explicitly, so a push protocol only reaches the test runs
+        spec = replace(base, name=label, env=change)
         table = run_leaderboard(spec, detectors, cache, jobs=args.jobs, progress=False).table()
         for _, row in table.iterrows():
             rows.append({"variant": label, "detector": row.detector, "fp_at_tp90": 100 * row.fp_at_tp90,

@@ -1,7 +1,7 @@
 """GMMDetector's closed-form scoring against scikit-learn's ``score_samples``, side by side.
 
 The detector fits one scikit-learn ``GaussianMixture`` per joint and then scores with its own
-closed form, because ``score_samples`` costs most of the 2 ms period of the 500 Hz loop. This script
+closed form, because ``score_samples`` on four joints costs 40-60 % of the 2 ms period of the 500 Hz loop. This script
 checks that this pays off and changes nothing, on a detector fitted to a 20 s collision-free
 excitation episode (no pushes) and scored on a 20 s test episode with pushes (seed 3), 4 joints:
 

@@ -19,8 +19,10 @@ import pandas as pd
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 
-# dataset column prefix -> key of the env's info dict
-SIGNALS = {"q": "q", "qd": "qd", "tau_cmd": "tau_cmd", "r": "residual"}
+from gmmcd_env.dataset import PER_JOINT
+
+# dataset column prefix -> key of the env's info dict, for what a detector may read (not the ground truth)
+SIGNALS = {prefix: key for prefix, key in PER_JOINT.items() if prefix != "tau_ext"}
 
 
 def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
@@ -51,13 +53,13 @@ class Detector(BaseEstimator):
         ``fit_quantile`` of the detector's own scores on that data."""
         if not 0.0 < self.fit_quantile < 1.0:
             raise ValueError(f"fit_quantile: expected a fraction in (0, 1), got {self.fit_quantile!r}")
-        if not isinstance(data, pd.DataFrame):
-            raise ValueError(f"{type(self).__name__}.fit: expected a pandas DataFrame, got {type(data).__name__}")
+        self._check_frame(data)
         joints = joint_indices(data, self.signals)
         if not joints:
             raise ValueError(f"{type(self).__name__}.fit: data has no joint with all of the columns "
                              + ", ".join(f"{p}<i>" for p in self.signals))
         self.joints_ = joints
+        self._joint_index = np.asarray(joints) - 1  # positions in the env's per-joint info arrays
         x = self._arrays(data)
         self._fit(x)
         self.threshold_ = (float(self.threshold) if self.threshold is not None
@@ -81,7 +83,7 @@ class Detector(BaseEstimator):
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
         """Score of the sample the env just returned (reads ``info``; ``obs`` for policies)."""
         self._check_fitted()
-        x = {p: np.asarray(info[SIGNALS[p]], dtype=float)[self._index][None, :] for p in self.signals}
+        x = {p: np.asarray(info[SIGNALS[p]], dtype=float)[self._joint_index][None, :] for p in self.signals}
         return float(self._score(x)[0])
 
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> int:
@@ -95,19 +97,18 @@ class Detector(BaseEstimator):
     def _score(self, x: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError
 
-    @property
-    def _index(self) -> np.ndarray:
-        return np.asarray(self.joints_) - 1
-
     def _check_fitted(self) -> None:
         if not hasattr(self, "threshold_"):
             raise NotFittedError(f"{type(self).__name__} is not fitted yet: call fit(collision_free_data) first")
 
-    def _arrays(self, data: pd.DataFrame) -> dict[str, np.ndarray]:
-        """The per-joint signal arrays of ``data`` (n x joints), after checking them."""
+    def _check_frame(self, data: pd.DataFrame) -> None:
         if not isinstance(data, pd.DataFrame):
             raise ValueError(f"{type(self).__name__}: expected a pandas DataFrame, got {type(data).__name__}")
-        joints = getattr(self, "joints_", None) or joint_indices(data, self.signals)
+
+    def _arrays(self, data: pd.DataFrame) -> dict[str, np.ndarray]:
+        """The per-joint signal arrays of ``data`` (n x joints) for the fitted joints, after checking them."""
+        self._check_frame(data)
+        joints = self.joints_
         columns = [f"{p}{i}" for p in self.signals for i in joints]
         missing = [c for c in columns if c not in data.columns]
         if missing:

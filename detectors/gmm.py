@@ -10,10 +10,11 @@ curve bends from steep improvement to flat; the model used is the best-BIC one w
 many components. A curve that never falls below its chord gives the BIC minimum.
 
 Scoring: score = max over joints of -log rho_i([qd_i, r_i]) (a collision when rho < eps on any
-joint, Eq. 11-12). scikit-learn's ``score_samples`` costs about 0.5 ms per call, the whole 2 ms
-budget of the 500 Hz loop, so ``fit`` packs the fitted mixtures into arrays and scores them in
-closed form: log rho = logsumexp_k(log pi_k - log 2 pi + log det U_k - |(x - mu_k) U_k|^2 / 2), with
-U_k the upper-triangular Cholesky factor of the precision (scikit-learn's ``precisions_cholesky_``).
+joint, Eq. 11-12). scikit-learn's ``score_samples`` on one sample costs about 0.2 ms per joint here,
+0.8 ms of the 500 Hz loop's 2 ms for four joints (``benchmarks/gmm_speed.py``), so ``fit`` packs the
+fitted mixtures into arrays and scores them in closed form:
+log rho = logsumexp_k(log pi_k - log 2 pi + log det U_k - |(x - mu_k) U_k|^2 / 2), with U_k the
+upper-triangular Cholesky factor of the precision (scikit-learn's ``precisions_cholesky_``).
 """
 
 from __future__ import annotations
@@ -93,7 +94,6 @@ class GMMDetector(Detector):
             half = u / np.sqrt(2.0)
             self._u00[j, :k], self._u01[j, :k], self._u11[j, :k] = half[:, 0, 0], half[:, 0, 1], half[:, 1, 1]
             self._const[j, :k] = np.log(m.weights_) - LOG_2PI + np.log(u[:, 0, 0]) + np.log(u[:, 1, 1])
-        self._joint_index = np.asarray(self.joints_) - 1
 
     def log_density(self, qd: np.ndarray, r: np.ndarray) -> np.ndarray:
         """log rho_i of each sample and joint (n x joints), equal to the mixtures' score_samples.

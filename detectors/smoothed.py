@@ -1,5 +1,7 @@
 """Any detector on low-passed signals: trading a few tens of milliseconds of delay for less noise.
 
+``threshold`` and ``fit_quantile`` left at None keep the wrapped detector's own.
+
 On the low-cost arm the residual's noise is broadband (the differentiated 0.1 deg encoder, scaled
 by the observer gain) while a collision lasts at least 0.2 s. Each signal the wrapped detector
 reads therefore passes a causal first-order low-pass, y_k = a_k y_{k-1} + (1 - a_k) x_k with
@@ -14,11 +16,13 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.signal import lfilter
 from sklearn.base import clone
 
 from detectors.base import SIGNALS, Detector, joint_indices
 from detectors.gmm import GMMDetector
 from detectors.residual import IdentifiedFriction, TotalResidual
+from gmmcd_env.validation import check_number
 
 
 class LowPassed(Detector):
@@ -29,7 +33,7 @@ class LowPassed(Detector):
     base: type[Detector] = IdentifiedFriction
 
     def __init__(self, detector: Detector | None = None, time_constant: float = 0.05, threshold: float | None = None,
-                 fit_quantile: float = 0.99):
+                 fit_quantile: float | None = None):
         super().__init__(threshold, fit_quantile)
         self.detector = detector
         self.time_constant = time_constant
@@ -39,12 +43,13 @@ class LowPassed(Detector):
         return (self.detector or self.base()).signals
 
     def fit(self, data: pd.DataFrame, y: Any = None) -> LowPassed:
-        if not (isinstance(self.time_constant, (int, float)) and self.time_constant > 0):
-            raise ValueError(f"time_constant: expected a positive number of seconds, got {self.time_constant!r}")
+        check_number("time_constant", self.time_constant, minimum=0.0, strict=True)
         inner = clone(self.detector) if self.detector is not None else self.base()
-        inner.set_params(threshold=self.threshold, fit_quantile=self.fit_quantile)
+        inner.set_params(**{k: v for k, v in (("threshold", self.threshold), ("fit_quantile", self.fit_quantile))
+                            if v is not None})
         self.detector_ = inner.fit(self._smooth(data))
         self.joints_, self.threshold_ = inner.joints_, inner.threshold_
+        self._keys = [SIGNALS[p] for p in inner.signals]
         self.reset()
         return self
 
@@ -58,12 +63,11 @@ class LowPassed(Detector):
 
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
         self._check_fitted()
-        keys = [SIGNALS[p] for p in self.signals]
         if self._state is None:
-            self._state = {k: np.array(info[k], dtype=float) for k in keys}
+            self._state = {k: np.array(info[k], dtype=float) for k in self._keys}
         else:
             a = np.exp(-(float(info["t"]) - self._t) / self.time_constant)
-            for k in keys:
+            for k in self._keys:
                 self._state[k] = a * self._state[k] + (1.0 - a) * np.asarray(info[k], dtype=float)
         self._t = float(info["t"])
         return self.detector_.update(obs, {**info, **self._state})
@@ -86,15 +90,27 @@ class LowPassed(Detector):
         if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
             raise ValueError("LowPassed: the column 't' must be finite and increase within each episode")
         step[start] = 0.0  # an episode's first sample starts the filter; the gap before it is meaningless
-        a = np.exp(-step / self.time_constant)
         y = np.empty_like(x)
-        # A recursion with a time-varying coefficient: scipy's lfilter needs constant ones, so it is
-        # written out; the row loop costs about a microsecond per sample.
-        for k in range(len(x)):
-            y[k] = x[k] if start[k] else a[k] * y[k - 1] + (1.0 - a[k]) * x[k]
+        bounds = [*np.flatnonzero(start), len(x)]
+        for lo, hi in zip(bounds, bounds[1:]):
+            y[lo:hi] = self._filter(x[lo:hi], step[lo + 1 : hi])
         out = data.copy()
         out[columns] = y
         return out
+
+    def _filter(self, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """One episode's samples (rows) filtered, given the time steps between them."""
+        if len(steps) == 0 or np.ptp(steps) <= 1e-9 * steps.mean():  # evenly sampled: scipy's lfilter
+            a = float(np.exp(-steps.mean() / self.time_constant)) if len(steps) else 0.0
+            return lfilter([1.0 - a], [1.0, -a], x, axis=0, zi=a * x[:1])[0]
+        # uneven sampling needs a coefficient per sample, which lfilter cannot take: the recursion is
+        # written out (about 3 us per sample)
+        a = np.exp(-steps / self.time_constant)
+        y = np.empty_like(x)
+        y[0] = x[0]
+        for k in range(1, len(x)):
+            y[k] = a[k - 1] * y[k - 1] + (1.0 - a[k - 1]) * x[k]
+        return y
 
 
 class LowPassedTR(LowPassed):

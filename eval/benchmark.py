@@ -8,6 +8,7 @@ re-simulates everything.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -20,7 +21,7 @@ from typing import Any
 import pandas as pd
 
 import gmmcd_env
-from gmmcd_env.dataset import collect
+from gmmcd_env.dataset import collect, write_parquet
 
 
 @dataclass(frozen=True)
@@ -83,13 +84,19 @@ BENCHMARKS = {
 }
 
 
+# Modules of gmmcd_env that do not change what a rollout contains (interface, pictures, exports).
+NOT_SIMULATION = {"__init__.py", "cli.py", "figures.py", "minari_export.py", "registration.py", "render.py"}
+
+
+@functools.cache
 def simulator_fingerprint() -> str:
     """Hash of the simulator's source and assets: cached rollouts are valid only for the same one."""
     root = Path(gmmcd_env.__file__).parent
     digest = hashlib.sha256()
     for path in sorted([*root.glob("*.py"), *root.glob("assets/*")]):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+        if path.name not in NOT_SIMULATION:
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
@@ -106,12 +113,7 @@ def cache_path(run: Run, cache: Path) -> Path:
 
 
 def _simulate(run: Run, path: Path) -> Path:
-    frame = collect(episodes=run.episodes, seed=run.seed, **run.kwargs())
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(f".{os.getpid()}.partial")
-    frame.to_parquet(partial, index=False)
-    partial.replace(path)  # a cache entry appears whole or not at all
-    return path
+    return write_parquet(collect(episodes=run.episodes, seed=run.seed, **run.kwargs()), path)
 
 
 def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0,

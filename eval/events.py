@@ -58,17 +58,25 @@ def breakdown(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray, events:
         tp = weight[alarm & mine].sum() / weight[mine].sum()
         ev = events[events[by] == label]
         rows.append({by: label, "collision_s": float(weight[mine].sum()), "tp_rate": float(tp), "pushes": len(ev),
-                     "event_recall": float(ev.detected.mean()) if len(ev) else np.nan,
-                     "median_delay_ms": float(ev.delay_ms.median()) if ev.detected.any() else np.nan})
+                     **event_stats(ev)})
     return pd.DataFrame(rows)
 
 
-def alarm_summary(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray) -> dict[str, float]:
+def event_stats(events: pd.DataFrame) -> dict[str, float]:
+    """Share of pushes detected and the median delay of those detected (NaN where there are none)."""
+    return {"event_recall": float(events.detected.mean()) if len(events) else np.nan,
+            "median_delay_ms": float(events.delay_ms.median()) if len(events) and events.detected.any() else np.nan}
+
+
+def events_of(data: pd.DataFrame, alarm: np.ndarray) -> pd.DataFrame:
+    """``push_events``, or no events for data without a ``push_id`` column."""
+    return push_events(data, alarm) if "push_id" in data else pd.DataFrame(columns=["detected", "delay_ms"])
+
+
+def alarm_summary(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray,
+                  events: pd.DataFrame | None = None) -> dict[str, float]:
     """TP and FP rates, event recall, median delay and false alarms per minute of one alarm signal
-    (the event figures are NaN without a ``push_id`` column)."""
+    (``events``: its push events if already computed; the event figures are NaN without pushes)."""
     tp, fp = detection_rates(alarm, data["in_collision"].to_numpy(bool), weight)
-    events = push_events(data, alarm) if "push_id" in data else pd.DataFrame(columns=["detected", "delay_ms"])
-    return {"tp_rate": tp, "fp_rate": fp,
-            "event_recall": float(events.detected.mean()) if len(events) else np.nan,
-            "median_delay_ms": float(events.delay_ms.median()) if events.detected.any() else np.nan,
+    return {"tp_rate": tp, "fp_rate": fp, **event_stats(events_of(data, alarm) if events is None else events),
             "false_alarms_per_min": false_alarms_per_minute(data, alarm, weight)}

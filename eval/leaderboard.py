@@ -19,7 +19,7 @@ import pandas as pd
 from sklearn.base import clone
 
 from eval.benchmark import BenchmarkSpec, ensure_rollouts, load
-from eval.events import alarm_summary, breakdown, push_events
+from eval.events import alarm_summary, breakdown, event_stats, events_of
 from eval.metrics import Roc, roc, sample_durations
 
 TARGET_TP = 0.9
@@ -43,7 +43,8 @@ class Evaluation:
 
     def row(self) -> dict[str, float | str]:
         return {"detector": self.detector, "track": self.track, "fp_at_tp90": self.roc.fp_at_tp(TARGET_TP),
-                "tp_at_fp5": self.roc.tp_at_fp(LOW_FP), "auc": self.roc.auc, **self.summary}
+                "tp_at_fp5": self.roc.tp_at_fp(LOW_FP), "auc": self.roc.auc, "threshold_tp90": self.threshold,
+                **self.summary}
 
 
 def check_test_data(data: pd.DataFrame) -> None:
@@ -80,12 +81,11 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame) -> Eval
     curve = roc(score, truth, weight)
     threshold = curve.threshold_at_tp(TARGET_TP)
     alarm = score >= threshold
-    no_events = pd.DataFrame(columns=["detected", "delay_ms"])
-    events = push_events(test, alarm) if "push_id" in test else no_events
-    quiet = push_events(test, score >= curve.threshold_at_fp(LOW_FP)) if "push_id" in test else no_events
+    events = events_of(test, alarm)
+    quiet = events_of(test, score >= curve.threshold_at_fp(LOW_FP))
     has_kinds = "push_kind" in test and "push_target" in test and len(events)
     return Evaluation(name, getattr(model, "track", "unsupervised"), curve, threshold,
-                      alarm_summary(test, alarm, weight), events,
+                      alarm_summary(test, alarm, weight, events), events,
                       breakdown(test, alarm, weight, events, "kind") if has_kinds else pd.DataFrame(),
                       breakdown(test, alarm, weight, events, "target") if has_kinds else pd.DataFrame(), quiet)
 
@@ -114,12 +114,8 @@ class LeaderboardResult:
                 "fp_at_tp90": g.fp_at_tp90.mean(), "fp_at_tp90_std": g.fp_at_tp90.std(ddof=0),
                 "fp_at_tp90_min": g.fp_at_tp90.min(), "fp_at_tp90_max": g.fp_at_tp90.max(),
                 "tp_at_fp5": g.tp_at_fp5.mean(), "auc": g.auc.mean(), "auc_std": g.auc.std(ddof=0),
-                "median_delay_ms": float(events.delay_ms.median()) if len(events) and events.detected.any() else np.nan,
-                "event_recall": float(events.detected.mean()) if len(events) else np.nan,
-                "false_alarms_per_min": g.false_alarms_per_min.mean(),
-                "event_recall_fp5": float(quiet.detected.mean()) if len(quiet) else np.nan,
-                "median_delay_ms_fp5": float(quiet.delay_ms.median()) if len(quiet) and quiet.detected.any() else np.nan,
-                "arms": len(g),
+                **event_stats(events), "false_alarms_per_min": g.false_alarms_per_min.mean(),
+                **{f"{k}_fp5": v for k, v in event_stats(quiet).items()}, "arms": len(g),
             })
         return pd.DataFrame(rows).sort_values("fp_at_tp90", kind="stable").reset_index(drop=True)
 

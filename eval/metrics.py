@@ -75,9 +75,7 @@ class Roc:
 
     def tp_at_fp(self, target: float = 0.05) -> float:
         """Highest TP rate with FP rate at most ``target``, linearly interpolated on the ROC."""
-        if not 0.0 <= target <= 1.0:
-            raise ValueError(f"target: expected an FP rate in [0, 1], got {target!r}")
-        k = int(np.flatnonzero(self.fpr <= target + 1e-12)[-1])  # fpr[0] = 0, so never empty
+        k = self._index_at_fp(target)
         if self.fpr[k] >= target - 1e-12 or k == len(self.fpr) - 1:
             return float(self.tpr[k])
         f0, f1, t0, t1 = self.fpr[k], self.fpr[k + 1], self.tpr[k], self.tpr[k + 1]
@@ -85,13 +83,17 @@ class Roc:
 
     def threshold_at_fp(self, target: float = 0.05) -> float:
         """The lowest threshold whose alarm (score >= threshold) keeps the FP rate at most ``target``."""
-        if not 0.0 <= target <= 1.0:
-            raise ValueError(f"target: expected an FP rate in [0, 1], got {target!r}")
-        return float(self.thresholds[np.flatnonzero(self.fpr <= target + 1e-12)[-1]])
+        return float(self.thresholds[self._index_at_fp(target)])
 
     def threshold_at_tp(self, target: float = 0.9) -> float:
         """The highest threshold whose alarm (score >= threshold) reaches TP rate ``target``."""
         return float(self.thresholds[self._index_at(target)])
+
+    def _index_at_fp(self, target: float) -> int:
+        """The last ROC point with FP rate at most ``target`` (fpr[0] = 0, so there is one)."""
+        if not 0.0 <= target <= 1.0:
+            raise ValueError(f"target: expected an FP rate in [0, 1], got {target!r}")
+        return int(np.flatnonzero(self.fpr <= target + 1e-12)[-1])
 
     def _index_at(self, target: float) -> int:
         if not 0.0 < target <= 1.0:

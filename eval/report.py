@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from eval.leaderboard import TARGET_TP, LeaderboardResult
-from gmmcd_env.figures import pyplot
 
 TPR_GRID = np.linspace(0.0, 1.0, 101)
 COLUMNS_SHOWN = ["detector", "track", "fp_at_tp90", "fp_at_tp90_std", "tp_at_fp5", "auc", "median_delay_ms",
@@ -48,8 +48,8 @@ def mean_roc(result: LeaderboardResult, name: str) -> np.ndarray:
 
 
 def plot_roc(result: LeaderboardResult, name: str, path: Path) -> None:
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig = Figure(figsize=(5, 5))
+    ax = fig.subplots()
     for (d, arm), ev in result.evaluations.items():
         if d == name:
             ax.plot(ev.roc.fpr, ev.roc.tpr, lw=0.8, alpha=0.5, label=f"arm {arm}")
@@ -61,12 +61,11 @@ def plot_roc(result: LeaderboardResult, name: str, path: Path) -> None:
     ax.legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def plot_all(result: LeaderboardResult, names: list[str], path: Path) -> None:
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5.5, 5))
+    fig = Figure(figsize=(5.5, 5))
+    ax = fig.subplots()
     for name in names:
         ax.plot(mean_roc(result, name), TPR_GRID, lw=1.8, label=name)
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
@@ -76,7 +75,6 @@ def plot_all(result: LeaderboardResult, names: list[str], path: Path) -> None:
     ax.legend(loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def _image(path: Path) -> str:

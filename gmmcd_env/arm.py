@@ -172,10 +172,3 @@ def urdf_xml(links: tuple[LinkInertial, ...] = CAD_LINKS, name: str = "lowcost_a
         parent = LINK_NAMES[i]
     parts.append("</robot>\n")
     return "".join(parts)
-
-
-def write_urdf(path: str | Path, links: tuple[LinkInertial, ...] = CAD_LINKS, name: str = "lowcost_arm") -> Path:
-    """Write the URDF of an arm with these link inertials to ``path``."""
-    path = Path(path)
-    path.write_text(urdf_xml(links, name))
-    return path

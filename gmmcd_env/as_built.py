@@ -26,6 +26,7 @@ from scipy.spatial.transform import Rotation
 from gmmcd_env.arm import CAD_LINKS, FOREARM_LENGTH, N_JOINTS, UPPER_ARM_LENGTH, LinkInertial
 from gmmcd_env.cable import CableParams
 from gmmcd_env.friction import NOMINAL_FRICTION, NOMINAL_MEMORY_TIME, JointFrictionParams
+from gmmcd_env.validation import check_int, check_number
 
 DATASHEET_TORQUE_CONSTANT = 0.94  # Nm/A
 NOMINAL_BACKLASH = math.radians(0.1)
@@ -105,12 +106,8 @@ def _perturb_inertia(inertia: np.ndarray, mass_ratio: float, scale: float, rng: 
 
 def sample_as_built(arm_seed: int, model_error_scale: float = 1.0) -> AsBuiltArm:
     """Draw the as-built arm number ``arm_seed``; ``model_error_scale`` multiplies every spread."""
-    if isinstance(arm_seed, bool) or not isinstance(arm_seed, (int, np.integer)) or arm_seed < 0:
-        raise ValueError(f"arm_seed: expected a non-negative int, got {arm_seed!r}")
-    if (isinstance(model_error_scale, bool) or not isinstance(model_error_scale, (int, float, np.integer, np.floating))
-            or not math.isfinite(model_error_scale) or model_error_scale < 0):
-        raise ValueError(f"model_error_scale: expected a finite number >= 0, got {model_error_scale!r}")
-    s = float(model_error_scale)
+    arm_seed = check_int("arm_seed", arm_seed)
+    s = check_number("model_error_scale", model_error_scale, minimum=0.0)
     rng = np.random.default_rng([int(arm_seed), 0x6A4D])
     n = N_JOINTS
 

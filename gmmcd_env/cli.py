@@ -46,20 +46,18 @@ def demo(args: argparse.Namespace) -> int:
     """A short rollout, reported: the arm, the pushes, and how the observer residual followed them."""
     import gymnasium as gym
 
+    from gmmcd_env.dataset import record
+
     kwargs = env_kwargs(args)
     env = gym.make(ENV_ID, **kwargs)
-    env.reset(seed=args.seed)
-    base = env.unwrapped
-    steps = base.episode_steps
-    rec = {k: np.empty((steps, 4)) for k in ("residual", "tau_ext", "q_true", "q_ref")}
-    f_ext = np.empty(steps)
     start = time.perf_counter()
-    for k in range(steps):
-        _, _, _, _, info = env.step(0)
-        rec["residual"][k], rec["tau_ext"][k], rec["q_true"][k] = info["residual"], info["tau_ext"], info["q_true"]
-        rec["q_ref"][k], f_ext[k] = base.reference.q[k + 1], info["f_ext"]
+    rec = record(env, args.seed)
     elapsed = time.perf_counter() - start
     env.close()
+    base = env.unwrapped
+    steps = base.episode_steps
+    rec["q_ref"] = base.reference.q[1 : steps + 1]
+    f_ext = rec["f_ext"]
 
     arm = base.arm
     print(f"gmmcd demo: {base.episode_seconds:.0f} s of {ENV_ID} ({kwargs['fidelity']}, arm_seed={arm.arm_seed}, "
@@ -75,7 +73,7 @@ def demo(args: argparse.Namespace) -> int:
     print(f"\npushes: {len(base.pushes)}")
     if base.pushes:
         print("   id  start(s)  dur(s)  peak(N)  kind  target  observable  max|J^T F|(Nm)  max|r|(Nm)")
-        t = np.arange(1, steps + 1) * 0.002
+        t = rec["t"]
         for p in base.pushes:
             on = (t > p.start) & (t < p.end + 0.1)
             ext = np.abs(rec["tau_ext"][on]).max() if on.any() else 0.0
@@ -102,23 +100,21 @@ def demo(args: argparse.Namespace) -> int:
 
 def collect_command(args: argparse.Namespace) -> int:
     """Roll out episodes and write them as Parquet (and optionally as a Minari dataset)."""
-    from gmmcd_env.dataset import collect
+    from gmmcd_env.dataset import collect, write_parquet
 
     kwargs = env_kwargs(args)
     out = Path(args.out)
     if out.suffix != ".parquet":
-        raise SystemExit(f"gmmcd collect: --out must end in .parquet, got {out}")
-    frame = collect(episodes=args.episodes, seed=args.seed, **kwargs)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".parquet.partial")
-    frame.to_parquet(tmp, index=False)
-    tmp.replace(out)  # never leave a half-written file under the real name
-    print(f"wrote {len(frame)} rows ({args.episodes} episodes) to {out}")
-    if args.minari:
+        raise ValueError(f"--out must end in .parquet, got {out}")
+    if args.minari:  # one simulation for both outputs
         from gmmcd_env.minari_export import record_minari
 
-        dataset = record_minari(args.minari, episodes=args.episodes, seed=args.seed, **kwargs)
+        dataset, frame = record_minari(args.minari, episodes=args.episodes, seed=args.seed, **kwargs)
         print(f"wrote Minari dataset {args.minari} ({dataset.total_episodes} episodes, {dataset.total_steps} steps)")
+    else:
+        frame = collect(episodes=args.episodes, seed=args.seed, **kwargs)
+    write_parquet(frame, out)
+    print(f"wrote {len(frame)} rows ({args.episodes} episodes) to {out}")
     return 0
 
 
@@ -247,7 +243,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, ImportError, KeyError) as err:
+    except (ValueError, ImportError) as err:
         print(f"gmmcd {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import os
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -10,9 +11,12 @@ import numpy as np
 import pandas as pd
 
 from gmmcd_env.arm import N_JOINTS
+from gmmcd_env.pushes import TARGETS
 from gmmcd_env.registration import ENV_ID
+from gmmcd_env.validation import check_int
 
 PER_JOINT = {"q": "q", "qd": "qd", "tau_cmd": "tau_cmd", "r": "residual", "tau_ext": "tau_ext"}  # column: info key
+PUSH_KINDS = ("hard", "soft")
 
 
 def dataset_columns(n: int = N_JOINTS) -> list[str]:
@@ -21,43 +25,30 @@ def dataset_columns(n: int = N_JOINTS) -> list[str]:
     return ["episode", "t", *joints, "f_ext", "in_collision", "push_id", "push_kind", "push_target"]
 
 
+def record(env: gym.Env, seed: int, options: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
+    """Every step's info of one episode from ``reset(seed=seed, options=options)`` with the alarm off,
+    stacked into arrays (steps x ...) under the info's keys."""
+    env.reset(seed=seed, options=options)
+    infos = [env.step(0)[4] for _ in range(env.unwrapped.episode_steps)]
+    return {key: np.array([info[key] for info in infos]) for key in infos[0]}
+
+
 def rollout(env: gym.Env, seed: int, episode: int = 0) -> pd.DataFrame:
     """One episode of ``env`` from ``reset(seed=seed)`` with the alarm off, as a tidy DataFrame."""
-    env.reset(seed=seed)
-    base = env.unwrapped
-    steps = base.episode_steps
-    t = np.empty(steps)
-    joint = {name: np.empty((steps, N_JOINTS)) for name in PER_JOINT}
-    f_ext, in_collision, push_id = np.empty(steps), np.empty(steps, dtype=bool), np.empty(steps, dtype=np.int64)
-    for k in range(steps):
-        _, _, _, _, info = env.step(0)
-        t[k], f_ext[k], in_collision[k], push_id[k] = info["t"], info["f_ext"], info["in_collision"], info["push_id"]
-        for name, key in PER_JOINT.items():
-            joint[name][k] = info[key]
-    columns: dict[str, Any] = {"episode": np.full(steps, episode, dtype=np.int64), "t": t}
-    for name in PER_JOINT:
+    run = record(env, seed)
+    steps = len(run["t"])
+    columns: dict[str, Any] = {"episode": np.full(steps, episode, dtype=np.int64), "t": run["t"]}
+    for name, key in PER_JOINT.items():
         for i in range(N_JOINTS):
-            columns[f"{name}{i + 1}"] = joint[name][:, i]
-    columns.update(f_ext=f_ext, in_collision=in_collision, push_id=push_id)
-    kinds = np.array([p.kind for p in base.pushes] + [""], dtype=object)
-    targets = np.array([p.target for p in base.pushes] + [""], dtype=object)
-    columns["push_kind"] = pd.Categorical(kinds[push_id], categories=["", "hard", "soft"])
-    columns["push_target"] = pd.Categorical(targets[push_id], categories=["", "link1", "link2", "link3", "link4", "ee"])
+            columns[f"{name}{i + 1}"] = run[key][:, i]
+    push_id = run["push_id"].astype(np.int64)
+    columns.update(f_ext=run["f_ext"], in_collision=run["in_collision"].astype(bool), push_id=push_id)
+    pushes = env.unwrapped.pushes
+    kinds = np.array([p.kind for p in pushes] + [""], dtype=object)  # index -1 is "no push"
+    targets = np.array([p.target for p in pushes] + [""], dtype=object)
+    columns["push_kind"] = pd.Categorical(kinds[push_id], categories=["", *PUSH_KINDS])
+    columns["push_target"] = pd.Categorical(targets[push_id], categories=["", *TARGETS])
     return pd.DataFrame(columns)
-
-
-def iter_episodes(episodes: int = 1, seed: int = 0, **env_kwargs: Any) -> Iterator[pd.DataFrame]:
-    """Roll out ``episodes`` episodes one by one; episode k starts from ``reset(seed=seed + k)``."""
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes: expected an int >= 1, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative int, got {seed!r}")
-    env = gym.make(ENV_ID, **env_kwargs)
-    try:
-        for k in range(int(episodes)):
-            yield rollout(env, int(seed) + k, k)
-    finally:
-        env.close()
 
 
 def collect(episodes: int = 1, seed: int = 0, **env_kwargs: Any) -> pd.DataFrame:
@@ -68,8 +59,30 @@ def collect(episodes: int = 1, seed: int = 0, **env_kwargs: Any) -> pd.DataFrame
     ``reset(seed=seed + k)`` gives, so offline and online runs can be compared. ``df.attrs`` records
     the arguments.
     """
-    frame = pd.concat(list(iter_episodes(episodes, seed, **env_kwargs)), ignore_index=True)
-    frame.attrs.update({"gmmcd_env": ENV_ID, "seed": int(seed), "episodes": int(episodes),
+    episodes, seed = check_int("episodes", episodes, minimum=1), check_int("seed", seed)
+    env = gym.make(ENV_ID, **env_kwargs)
+    try:
+        return frame_of(env, episodes, seed, env_kwargs)
+    finally:
+        env.close()
+
+
+def frame_of(env: gym.Env, episodes: int, seed: int, env_kwargs: dict[str, Any]) -> pd.DataFrame:
+    """The episodes of an existing env (possibly wrapped, e.g. by a recorder) as one frame."""
+    frame = pd.concat([rollout(env, seed + k, k) for k in range(episodes)], ignore_index=True)
+    frame.attrs.update({"gmmcd_env": ENV_ID, "seed": seed, "episodes": episodes,
                         "env_kwargs": {k: repr(v) for k, v in env_kwargs.items()}})
     return frame
 
+
+def write_parquet(frame: pd.DataFrame, path: str | Path) -> Path:
+    """Write ``frame`` to ``path`` so that the file appears whole or not at all."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        frame.to_parquet(partial, index=False)
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
+    return path

@@ -27,26 +27,27 @@ class ArmDynamics:
         self.upper = self.model.upperPositionLimit.copy()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia matrix M(q) (symmetric; pin >= 4.1 fills both triangles in Python)."""
+        """Joint-space inertia matrix M(q) (symmetric; pin >= 4.1 fills both triangles in Python).
+        Pinocchio returns fresh arrays here and below: results never alias its workspace."""
         return pin.crba(self.model, self.data, np.asarray(q, dtype=float))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque g(q)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float)).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float))
 
     def coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, qd) with Mdot = C + C^T (Pinocchio's factorisation)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, dtype=float),
-                                         np.asarray(qd, dtype=float)).copy()
+        return pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
 
     def terms(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(M, C, g) at one state (float arrays), what the controller and the observer need each step."""
+        """(M, C, g) at one state (float arrays), what the controller and the observer need each step.
+        Pinocchio (>= 4.1) returns fresh arrays, so nothing here aliases its workspace."""
         m, d = self.model, self.data
-        return pin.crba(m, d, q), pin.computeCoriolisMatrix(m, d, q, qd).copy(), pin.computeGeneralizedGravity(m, d, q).copy()
+        return pin.crba(m, d, q), pin.computeCoriolisMatrix(m, d, q, qd), pin.computeGeneralizedGravity(m, d, q)
 
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torque M qdd + C qd + g."""
-        return pin.rnea(self.model, self.data, np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float)).copy()
+        return pin.rnea(self.model, self.data, np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float))
 
     def link_placement(self, q: np.ndarray, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World rotation (3x3) and origin of link ``link``'s frame (0-based)."""
@@ -68,4 +69,4 @@ class ArmDynamics:
     def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint-torque regressor Y with tau = Y theta (theta: 10 inertial parameters per link)."""
         return pin.computeJointTorqueRegressor(self.model, self.data, np.asarray(q, float), np.asarray(qd, float),
-                                               np.asarray(qdd, float)).copy()
+                                               np.asarray(qdd, float))

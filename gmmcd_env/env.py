@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -19,6 +18,7 @@ from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver
 from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, sample_pushes, validate_schedule
 from gmmcd_env.render import draw_arrow
 from gmmcd_env.trajectories import Reference, SwitchingMotionConfig, excitation_trajectory, switching_motion
+from gmmcd_env.validation import check_int, check_number
 
 CONTROL_DT = 0.002  # s, 500 Hz
 DEFAULT_SUBSTEPS = 4  # 0.5 ms physics step: see benchmarks/substep_convergence.py
@@ -28,11 +28,6 @@ TRAJECTORIES = ("excitation", "test")
 VELOCITY_BOUND = 20.0  # rad/s, observation bound
 TORQUE_BOUND = 4.0 * MAX_TORQUE  # Nm, observation bound for commands and residuals
 _ALARM_TYPES = (int, bool, np.int64, np.int32, np.bool_)
-
-
-def _is_number(x) -> bool:
-    """A finite real number (not a bool)."""
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_)) and math.isfinite(x)
 
 
 class LowCostArmEnv(gym.Env):
@@ -131,12 +126,12 @@ class LowCostArmEnv(gym.Env):
             self.push_config = pushes
         else:
             raise ValueError(f"pushes: expected True, False or a gmmcd_env.PushConfig, got {pushes!r}")
-        if not (_is_number(episode_seconds) and episode_seconds >= CONTROL_DT):
-            raise ValueError(f"episode_seconds: expected a number >= {CONTROL_DT} (one control step), got {episode_seconds!r}")
-        if not (_is_number(observer_gain) and observer_gain > 0):
-            raise ValueError(f"observer_gain: expected a positive number, got {observer_gain!r}")
-        if isinstance(excitation_seed, bool) or not isinstance(excitation_seed, (int, np.integer)) or excitation_seed < 0:
-            raise ValueError(f"excitation_seed: expected a non-negative int, got {excitation_seed!r}")
+        check_number("episode_seconds", episode_seconds, minimum=CONTROL_DT)  # at least one control step
+        check_number("observer_gain", observer_gain, minimum=0.0, strict=True)
+        check_int("excitation_seed", excitation_seed)
+        if np.broadcast_shapes(np.shape(controller_gains.kp), (N_JOINTS,)) != (N_JOINTS,):
+            raise ValueError(f"controller_gains: natural_frequency needs 1 or {N_JOINTS} values, "
+                             f"got {controller_gains.natural_frequency!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.task, self.trajectory, self.render_mode = task, trajectory, render_mode
@@ -169,10 +164,11 @@ class LowCostArmEnv(gym.Env):
             self.reference = self.excitation.sample(CONTROL_DT, steps)
         else:
             self.reference = switching_motion(rng, CONTROL_DT, steps, self.test_motion_config)
-        self.pushes = sample_pushes(rng, self.episode_seconds, self.push_config) if self.push_config else []
         options = dict(options or {})
         if "pushes" in options:
             self.pushes = validate_schedule(list(options.pop("pushes")), self.episode_seconds)
+        else:
+            self.pushes = sample_pushes(rng, self.episode_seconds, self.push_config) if self.push_config else []
         if options:
             raise ValueError(f"options: unknown key(s) {sorted(options)}; known: ['pushes']")
         self._next_push, self._push, self._push_world_direction = 0, None, None

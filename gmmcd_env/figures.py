@@ -6,21 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.image import imsave
 
+from gmmcd_env.dataset import record
+from gmmcd_env.env import CONTROL_DT
 from gmmcd_env.pushes import scripted_push
 from gmmcd_env.registration import ENV_ID
-
-
-def pyplot():
-    """matplotlib.pyplot on the file-only Agg backend."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
 
 # A scripted scenario (reset options), so the figures do not depend on what the random pushes did:
 # a hard 10 N push on the forearm, then a soft 12 N lean on the end effector.
@@ -30,44 +22,41 @@ SCENARIO = (
 )
 
 
+SECONDS = 10.0  # the scenario's episode: both pushes and a second of calm after them
+
+
 def render_push_frame(path: str | Path, seed: int = 0, arm_seed: int = 0) -> Path:
     """Save a rendered frame (PNG) of the arm in the middle of the scenario's forearm push."""
-    plt = pyplot()
-    env = gym.make(ENV_ID, render_mode="rgb_array", arm_seed=arm_seed, episode_seconds=10.0)
+    env = gym.make(ENV_ID, render_mode="rgb_array", arm_seed=arm_seed, episode_seconds=SECONDS)
     env.reset(seed=seed, options={"pushes": list(SCENARIO)})
     push = SCENARIO[0]
-    for _ in range(int((push.start + 0.5 * push.duration) / 0.002)):
+    for _ in range(int((push.start + 0.5 * push.duration) / CONTROL_DT)):
         env.step(0)
     frame = env.render()
     env.close()
     path = Path(path)
-    plt.imsave(path, frame)
+    imsave(path, frame)
     return path
 
 
-def plot_residual(path: str | Path, seed: int = 0, arm_seed: int = 0, seconds: float = 10.0) -> Path:
+def plot_residual(path: str | Path, seed: int = 0, arm_seed: int = 0) -> Path:
     """Save a plot (PNG) of residual vs true external joint torque during the scenario's pushes, on the
     ideal and the low-cost arm (same motion, same pushes)."""
-    plt = pyplot()
     runs = {}
     for fidelity in ("ideal", "low_cost"):
-        env = gym.make(ENV_ID, fidelity=fidelity, arm_seed=arm_seed, episode_seconds=seconds)
-        env.reset(seed=seed, options={"pushes": list(SCENARIO)})
-        rows = []
-        for _ in range(env.unwrapped.episode_steps):
-            _, _, _, _, info = env.step(0)
-            rows.append(np.concatenate([[info["t"], info["f_ext"]], info["residual"], info["tau_ext"]]))
+        env = gym.make(ENV_ID, fidelity=fidelity, arm_seed=arm_seed, episode_seconds=SECONDS)
+        runs[fidelity] = record(env, seed, options={"pushes": list(SCENARIO)})
         env.close()
-        runs[fidelity] = np.array(rows)
-    fig, axes = plt.subplots(2, 4, figsize=(15, 5.5), sharex=True)
-    for row, (fidelity, data) in enumerate(runs.items()):
-        t = data[:, 0]
+    fig = Figure(figsize=(15, 5.5))
+    axes = fig.subplots(2, 4, sharex=True)
+    for row, (fidelity, run) in enumerate(runs.items()):
+        t = run["t"]
         for j in range(4):
             ax = axes[row, j]
-            ax.fill_between(t, 0, 1, where=data[:, 1] > 1.5, color="0.9", transform=ax.get_xaxis_transform(),
+            ax.fill_between(t, 0, 1, where=run["in_collision"], color="0.9", transform=ax.get_xaxis_transform(),
                             label="in collision")
-            ax.plot(t, data[:, 2 + j], lw=0.6, color="tab:blue", label="residual r")
-            ax.plot(t, data[:, 6 + j], lw=1.4, color="tab:red", label="true J^T F")
+            ax.plot(t, run["residual"][:, j], lw=0.6, color="tab:blue", label="residual r")
+            ax.plot(t, run["tau_ext"][:, j], lw=1.4, color="tab:red", label="true J^T F")
             ax.set_title(f"{fidelity}: joint {j + 1}")
             if j == 0:
                 ax.set_ylabel("torque (Nm)")
@@ -78,5 +67,4 @@ def plot_residual(path: str | Path, seed: int = 0, arm_seed: int = 0, seconds: f
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return path

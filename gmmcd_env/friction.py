@@ -23,7 +23,7 @@ such a joint model, hence this hand-written one; it runs once per control step o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -89,10 +89,6 @@ class JointFrictionParams:
         pos = stribeck_torque(qd, StribeckParams(self.static_pos, self.coulomb_pos, self.viscous, self.stribeck_velocity))
         neg = stribeck_torque(qd, StribeckParams(self.static_neg, self.coulomb_neg, self.viscous, self.stribeck_velocity))
         return np.where(qd >= 0, pos, neg)
-
-    def scaled(self, **factors: float) -> JointFrictionParams:
-        """A copy with some fields multiplied by the given factors."""
-        return replace(self, **{k: getattr(self, k) * f for k, f in factors.items()})
 
 
 class JointFriction:

@@ -19,6 +19,7 @@ from gmmcd_env.fidelity import Fidelity
 from gmmcd_env.friction import JointFriction
 from gmmcd_env.plant import Plant
 from gmmcd_env.sensing import Encoder, SensingConfig, VelocityEstimator
+from gmmcd_env.validation import check_int
 
 
 class Hardware:
@@ -26,10 +27,8 @@ class Hardware:
 
     def __init__(self, arm: AsBuiltArm, fidelity: Fidelity, control_dt: float = 0.002, substeps: int = 4,
                  sensing: SensingConfig = SensingConfig()):
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"physics_substeps: expected an int >= 1, got {substeps!r}")
         self.arm, self.fidelity = arm, fidelity
-        self.control_dt, self.substeps = float(control_dt), int(substeps)
+        self.control_dt, self.substeps = float(control_dt), check_int("physics_substeps", substeps, minimum=1)
         links = arm.plant_links(model_error=fidelity.model_error, cable=fidelity.cable)
         with tempfile.TemporaryDirectory(prefix="gmmcd_") as tmp:
             path = Path(tmp) / "as_built.urdf"

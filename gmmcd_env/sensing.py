@@ -38,6 +38,7 @@ class Encoder:
     def __init__(self, play: list[float] | None, resolution: float, switch_torque: float = 0.05):
         self.half_play = None if play is None else [0.5 * float(b) for b in play]
         self.resolution = float(resolution)
+        self._inverse = 1.0 / self.resolution if self.resolution > 0 else 0.0
         self.switch_torque = float(switch_torque)
         self.flank = [1.0] * (0 if play is None else len(play))
 
@@ -53,10 +54,9 @@ class Encoder:
             self.flank = [1.0 if t > s else -1.0 if t < -s else f for t, f in zip(torque, self.flank)]
             q = [x + f * h for x, f, h in zip(q, self.flank, self.half_play)]
         if self.resolution > 0:
-            res = self.resolution
-            inv = 1.0 / res
+            res, inv = self.resolution, self._inverse
             q = [round(x * inv) * res for x in q]
-        return list(q)
+        return q if q is not q_link else list(q)
 
 
 class VelocityEstimator:

@@ -29,7 +29,8 @@ def valid_inertia(inertia: np.ndarray) -> bool:
 
 def test_shipped_urdf_is_what_the_code_generates():
     """The URDF in the package is regenerated identically from Table I."""
-    assert URDF_PATH.read_text() == urdf_xml()
+    assert URDF_PATH.read_text() == urdf_xml(), (
+        "regenerate it: python -c 'from gmmcd_env.arm import URDF_PATH, urdf_xml; URDF_PATH.write_text(urdf_xml())'")
 
 
 def test_cad_masses_and_inertias_are_table_one():

@@ -18,6 +18,7 @@ from detectors import (
     Detector,
     GMMDetector,
     IdentifiedFriction,
+    LowPassed,
     NominalFriction,
     TotalResidual,
     bic_elbow,
@@ -210,7 +211,8 @@ def test_predict_is_score_above_threshold(name, fitted, test_data):
 def test_default_threshold_is_fit_quantile(name, fitted, fit_data):
     """With threshold=None, fit_quantile (0.99) of the fitting data's scores lie at or below threshold_."""
     det = fitted[name]
-    assert det.threshold is None and det.fit_quantile == 0.99
+    quantile = det.fit_quantile if name in PAPER else det.detector_.fit_quantile  # wrappers inherit it
+    assert det.threshold is None and quantile == 0.99
     share = np.mean(det.score(fit_data) <= det.threshold_)
     assert abs(share - 0.99) <= 0.005
 
@@ -335,6 +337,15 @@ def test_low_passed_uneven_sampling_matches_online():
     online = [det.update(None, {"t": row.t, "qd": np.array([row.qd1, row.qd2]), "residual": np.array([row.r1, row.r2])})
               for row in data.itertuples()]
     np.testing.assert_allclose(online, det.score(data), rtol=0, atol=1e-12)
+
+
+def test_low_passed_keeps_the_wrapped_detectors_settings():
+    """A wrapper left at its defaults keeps the wrapped detector's threshold and fit_quantile."""
+    data = synthetic(seed=9)
+    assert LowPassed(TotalResidual(threshold=5.0)).fit(data).threshold_ == 5.0
+    quantile = LowPassed(TotalResidual(fit_quantile=0.5)).fit(data)
+    assert abs(np.mean(quantile.score(data) <= quantile.threshold_) - 0.5) < 0.01
+    assert LowPassed(TotalResidual(threshold=5.0), threshold=2.0).fit(data).threshold_ == 2.0
 
 
 def test_low_passed_needs_t():
