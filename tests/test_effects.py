@@ -18,6 +18,7 @@ from gmmcd_env import Fidelity
 from gmmcd_env.actuator import ActuatorConfig, Actuators
 from gmmcd_env.arm import URDF_PATH, urdf_xml
 from gmmcd_env.as_built import DATASHEET_TORQUE_CONSTANT
+from gmmcd_env.dataset import record
 from gmmcd_env.dynamics import ArmDynamics
 from gmmcd_env.observer import DEFAULT_GAIN
 from gmmcd_env.sensing import ENCODER_RESOLUTION, VelocityEstimator
@@ -29,11 +30,9 @@ SECONDS = 4.0
 def rollout(fidelity, seconds=SECONDS, arm_seed=0, trajectory="excitation"):
     env = gym.make(gmmcd_env.ENV_ID, episode_seconds=seconds, pushes=False, fidelity=fidelity, arm_seed=arm_seed,
                    trajectory=trajectory)
-    env.reset(seed=0)
-    rows = [env.step(0)[4] for _ in range(env.unwrapped.episode_steps)]
-    arm = env.unwrapped.arm
+    run = record(env, 0)
     env.close()
-    return arm, {key: np.array([row[key] for row in rows]) for key in rows[0]}
+    return env.unwrapped.arm, run
 
 
 def predicted_residual(disturbance):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import gmmcd_env
+from gmmcd_env.dataset import record
 from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver
 from gmmcd_env.pushes import scripted_push
 
@@ -40,10 +41,9 @@ def test_internal_torque_model_is_subtracted_from_the_residual():
 
 def rollout(seconds, pushes=None, **kwargs):
     env = gym.make(gmmcd_env.ENV_ID, episode_seconds=seconds, pushes=False, **kwargs)
-    env.reset(seed=1, options=None if pushes is None else {"pushes": pushes})
-    rows = [env.step(0)[4] for _ in range(env.unwrapped.episode_steps)]
+    run = record(env, 1, options=None if pushes is None else {"pushes": pushes})
     env.close()
-    return {key: np.array([row[key] for row in rows]) for key in rows[0]}
+    return run
 
 
 def test_ideal_residual_is_zero_in_free_motion():
