@@ -20,23 +20,21 @@ default re-simulates everything it touches.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import os
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
-import gmmcd_env
 from gmmcd_env.dataset import collect, write_parquet
 from gmmcd_env.env import resolved_arguments
+from gmmcd_env.fingerprint import plain, simulator_fingerprint
 from gmmcd_env.registration import ENV_ID, ENV_ID_V0
 
 
@@ -108,22 +106,6 @@ BENCHMARKS = {
 DEFAULT_BENCHMARK = "bench-v1"
 
 
-# Modules of gmmcd_env that do not change what a rollout contains (interface, pictures, exports).
-NOT_SIMULATION = {"__init__.py", "cli.py", "figures.py", "minari_export.py", "registration.py", "render.py"}
-
-
-@functools.cache
-def simulator_fingerprint() -> str:
-    """Hash of the simulator's source and assets: cached rollouts are valid only for the same one."""
-    root = Path(gmmcd_env.__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted([*root.glob("*.py"), *root.glob("assets/*")]):
-        if path.name not in NOT_SIMULATION:
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
 def default_cache() -> Path:
     """``$GMMCD_CACHE`` or the user cache directory."""
     if "GMMCD_CACHE" in os.environ:
@@ -131,25 +113,10 @@ def default_cache() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "gmmcd" / "rollouts"
 
 
-def _plain(value: Any) -> Any:
-    """``value`` as JSON-able data, configurations field by field (named by their class)."""
-    if is_dataclass(value) and not isinstance(value, type):
-        return {"class": type(value).__name__, **{f.name: _plain(getattr(value, f.name)) for f in fields(value)}}
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def cache_path(run: Run, cache: Path) -> Path:
     """Where ``run``'s rollouts are cached: keyed on what determines them, not on how the kwargs were spelled."""
     key = json.dumps({"episodes": run.episodes, "seed": run.seed, "env_id": run.env_id,
-                      "arguments": _plain(resolved_arguments(run.env_id, **run.kwargs())),
+                      "arguments": plain(resolved_arguments(run.env_id, **run.kwargs())),
                       "simulator": simulator_fingerprint()}, sort_keys=True, default=repr)
     return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.parquet"
 

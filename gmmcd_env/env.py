@@ -141,6 +141,14 @@ class LowCostArmEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
+    def __new__(cls, *args: Any, **kwargs: Any):
+        """``task="react"`` makes the reaction task, a subclass (``gmmcd_env.react.ReactionEnv``)."""
+        if cls is LowCostArmEnv and kwargs.get("task", args[0] if args else "monitor") == "react":
+            from gmmcd_env.react import ReactionEnv
+
+            return super().__new__(ReactionEnv)
+        return super().__new__(cls)
+
     def __init__(self, task: str = "monitor", trajectory: str = "test", pushes: bool | PushConfig | PushConfigV0 = True,
                  arm_seed: int = 0, model_error_scale: float = 1.0, fidelity: str | Fidelity = "low_cost",
                  episode_seconds: float = 60.0, physics_substeps: int = DEFAULT_SUBSTEPS, excitation_seed: int = 0,
@@ -153,8 +161,6 @@ class LowCostArmEnv(gym.Env):
             raise ValueError(f"version: expected one of {VERSIONS}, got {version!r}")
         if task not in TASKS:
             raise ValueError(f"task: expected one of {TASKS}, got {task!r}")
-        if task == "react":
-            raise NotImplementedError("task='react' (collision reaction) is not available yet; use task='monitor'")
         if trajectory not in TRAJECTORIES:
             raise ValueError(f"trajectory: expected one of {TRAJECTORIES}, got {trajectory!r}")
         self.version = version
@@ -260,13 +266,21 @@ class LowCostArmEnv(gym.Env):
     def _control_step(self, k: int, t: float | None) -> None:
         """Command (reference sample ``k``), simulate, measure, observe; ``t`` is None during the
         warm-up (no pushes)."""
-        tau = self.controller.torque(k, self._q, self._qd, *self._terms)
-        force, point, link, jac = (None, None, -1, None) if t is None else self._push_force(t)
+        tau = self._command(k)
+        force, point, link, jac = (None, None, -1, None) if t is None else self._external_force(t)
         self.hardware.step(tau, force, point, link, jac)
         self._q, self._qd = self.hardware.measure()
         self._terms = mass, coriolis, gravity = self.dynamics.terms(self._q, self._qd)
         self._residual = self.observer.update(tau, mass, coriolis, gravity, self._q, self._qd)
         self._tau = tau
+
+    def _command(self, k: int) -> np.ndarray:
+        """The torque command for reference sample ``k`` (the react task adds the agent's offset)."""
+        return self.controller.torque(k, self._q, self._qd, *self._terms)
+
+    def _external_force(self, t: float) -> tuple[list[float] | None, list[float] | None, int, np.ndarray | None]:
+        """What acts on the arm from outside during the step from ``t``: the pushes (the react task's contacts)."""
+        return self._push_force(t)
 
     def _push_during(self, t0: float, t1: float) -> Push | None:
         """The push acting at some time in (t0, t1), or at t0 if t0 == t1 (pushes never overlap)."""
