@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from gmmcd_env.cli_reaction import register as register_reaction_commands
 from gmmcd_env.registration import ENV_ID, ENV_IDS
 
 
@@ -272,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cache", help="with --paper: rollout cache directory")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=figures_command)
+
+    register_reaction_commands(sub)
     return parser
 
 

@@ -210,16 +210,20 @@ def draw_contact(rng: np.random.Generator, scenario: str, config: ScenarioConfig
         return ContactSpec(scenario, link, point, normal, float(normal @ position), HAND, False, onset,
                            rng.uniform(*config.duration), force / POSTURE_STIFFNESS, rng.uniform(*config.press_rise))
     fraction = rng.uniform(0.3, 1.0)  # along the link's axis: the outer part sweeps fastest
-    for _ in range(200):  # an onset at which the point moves: the link must run into the body
+    best = None
+    for _ in range(100):  # a link and onset at which the point moves: the link must run into the body
+        candidate_link = link if best is None else int(rng.choice(CONTACT_LINKS, p=link_weights()))
         onset = rng.uniform(*config.onset)
-        start, end = LINK_SEGMENTS[link]
-        _, velocity, rotation = motion(onset, link, start + fraction * (end - start))
+        start, end = LINK_SEGMENTS[candidate_link]
+        _, velocity, rotation = motion(onset, candidate_link, start + fraction * (end - start))
         speed = float(np.linalg.norm(velocity))
+        if best is None or speed > best[0]:
+            best = (speed, candidate_link, onset, velocity, rotation)
         if speed >= config.min_speed:
             break
-    else:
-        raise RuntimeError(f"no onset in {config.onset} s at which link {link + 1} moves faster than "
-                           f"{config.min_speed} m/s; widen ScenarioConfig.onset")
+    speed, link, onset, velocity, rotation = best
+    if speed < 1e-6:
+        raise RuntimeError(f"the arm does not move between {config.onset} s; widen ScenarioConfig.onset")
     heading = velocity / speed
     point = leading_point(link, fraction, rotation.T @ heading)
     position, _, _ = motion(onset, link, point)

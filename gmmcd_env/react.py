@@ -39,7 +39,7 @@ class RewardWeights:
     ``force``: the rise of the window's peak contact force in the step (in 10 N: the terms sum to the
     peak); ``impulse``: the contact force's integral over the step (in 10 N s); ``effort``: the
     integral of the mean squared action; ``tracking``: the integral of the tracking error (rad s,
-    Euclidean over joints) while no contact force above the collision threshold acts (after release).
+    Euclidean over joints) once the person has withdrawn (after release).
     """
 
     force: float = 1.0
@@ -230,9 +230,9 @@ class ReactionEnv(LowCostArmEnv):
             terms["impulse"] += force * CONTROL_DT / FORCE_SCALE
             terms["effort"] += effort * CONTROL_DT
             error = self.reference.q[k + 1] - self.hardware.q
-            if force <= COLLISION_THRESHOLD:
+            if not self.contact.present:  # released: the person has withdrawn
                 terms["tracking"] += float(np.linalg.norm(error)) * CONTROL_DT
-            else:
+            if force > COLLISION_THRESHOLD:
                 self._contact_time += CONTROL_DT
             self._impulse += force * CONTROL_DT
             self._window_k += 1

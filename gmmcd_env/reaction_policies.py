@@ -1,8 +1,8 @@
 """Reaction baselines of the collision-handling literature, as policies of the ``react`` task.
 
 Each turns a desired joint torque into the task's action (an offset to the tracking controller's
-command), reacting from the trigger while the alarm is on and for ``hold`` seconds after it clears,
-then returning to the tracking controller (offset 0). The strategies are those compared by De Luca,
+command): it reacts for ``react_seconds`` from the trigger, returns to the reference, and leaves the
+arm to the tracking controller (offset 0): one reaction per episode. The strategies are those compared by De Luca,
 Albu-Schaeffer, Haddadin and Hirzinger, "Collision detection and safe reaction with the DLR-III
 lightweight manipulator arm" (IROS 2006), and Haddadin, Albu-Schaeffer, De Luca and Hirzinger,
 "Collision detection and reaction: a contribution to safe physical human-robot interaction" (IROS
@@ -32,45 +32,44 @@ from gmmcd_env.env import CONTROL_DT
 from gmmcd_env.react import ACTION_SCALE, ReactionEnv
 
 REFLEX_GAIN = 1.0  # K_R: the reflex's torque per unit residual (De Luca et al. 2006 leave it a design choice)
-HOLD_SECONDS = 0.2  # how long a baseline keeps reacting after the alarm clears (ours)
+# How long a baseline reacts (ours). Not "until the alarm clears", and once: the GMM trigger, fitted on
+# tracking data, alarms 15-45 % of the time on a stopped or floating arm out of contact (measured on
+# hand and clamp episodes), so its alarm says neither when a contact is over nor when a new one begins.
+REACT_SECONDS = 1.0
 RETURN_SECONDS = 0.5  # how long its return to the reference takes (ours)
 
 
 class ReactionPolicy:
     """A baseline bound to one react env; ``predict`` follows stable-baselines3's signature.
 
-    Each episode it reacts from the trigger; once the alarm has been clear for ``hold`` seconds it
-    returns to the reference along a minimum-jerk blend over ``return_seconds`` (Flash and Hogan, "The
-    coordination of arm movements", J. Neurosci. 5, 1985), so that the tracking controller does not
-    snap back into the person, and then leaves the arm to the tracking controller. A new alarm starts
-    a new reaction from where the arm is.
+    Each episode it reacts from the trigger for ``react_seconds``, then returns to the reference along
+    a minimum-jerk blend over ``return_seconds`` (Flash and Hogan, "The coordination of arm movements",
+    J. Neurosci. 5, 1985), so that the tracking controller does not snap back into the person, and
+    then leaves the arm to the tracking controller.
     """
 
     name = "ignore"
 
-    def __init__(self, env, hold: float = HOLD_SECONDS, return_seconds: float = RETURN_SECONDS):
+    def __init__(self, env, react_seconds: float = REACT_SECONDS, return_seconds: float = RETURN_SECONDS):
         self.env: ReactionEnv = env.unwrapped
         if not isinstance(self.env, ReactionEnv):
             raise ValueError(f"{type(self).__name__}: expected a react-task env, got {type(self.env).__name__}")
-        self.hold, self.return_seconds = float(hold), float(return_seconds)
+        self.react_seconds, self.return_seconds = float(react_seconds), float(return_seconds)
         self._phase = "track"  # until predict sees its first episode
 
     def _start_reaction(self) -> None:
         env = self.env
-        self._phase, self._since_clear = "react", None
+        self._phase = "react"
         self._anchor_step = env.step_index
         self._anchor_q = env.measured_state()[0].copy()
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         env = self.env
-        since, alarm = float(observation[-1]), bool(observation[-2] > 0.5)
-        if since <= 0.0 or (alarm and self._phase != "react"):  # the trigger has just fired, or fires again
+        if float(observation[-1]) <= 0.0:  # the time since the trigger: a new episode
             self._start_reaction()
-        if self._phase == "react":
-            self._since_clear = None if alarm else (since if self._since_clear is None else self._since_clear)
-            if self._since_clear is not None and since - self._since_clear >= self.hold:
-                self._phase, self._return_start, self._return_q = "return", env.step_index, env.measured_state()[0].copy()
+        if self._phase == "react" and (env.step_index - self._anchor_step) * CONTROL_DT >= self.react_seconds:
+            self._phase, self._return_start, self._return_q = "return", env.step_index, env.measured_state()[0].copy()
         if self._phase == "return" and (env.step_index - self._return_start) * CONTROL_DT >= self.return_seconds:
             self._phase = "track"
         if self._phase == "track":
@@ -129,8 +128,9 @@ class Float(ReactionPolicy):
 class Reflex(ReactionPolicy):
     name = "reflex"
 
-    def __init__(self, env, hold: float = HOLD_SECONDS, gain: float = REFLEX_GAIN):
-        super().__init__(env, hold)
+    def __init__(self, env, react_seconds: float = REACT_SECONDS, return_seconds: float = RETURN_SECONDS,
+                 gain: float = REFLEX_GAIN):
+        super().__init__(env, react_seconds, return_seconds)
         self.gain = float(gain)
 
     def desired_torque(self, env: ReactionEnv) -> np.ndarray:

@@ -1,0 +1,136 @@
+"""The reaction commands of ``gmmcd``: ``train-reaction`` and ``evaluate-reaction``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from gmmcd_env.contacts import SCENARIOS
+from gmmcd_env.registration import ENV_ID
+
+QUICK_TIMESTEPS = 4000  # --quick's training run: 20 episodes, enough to show the pipeline, not to learn
+QUICK_EPISODES = 8
+QUICK_SCENARIO = "hand"
+
+
+def _env_arguments(args: argparse.Namespace) -> dict:
+    return {"trigger": args.trigger, "arm_seed": args.arm_seed}
+
+
+def add_reaction_env_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--env", default=ENV_ID, help="env id")
+    p.add_argument("--trigger", default="GMM",
+                   help="what starts the reaction: a detector name (fitted on the arm's excitation data) or 'truth'")
+    p.add_argument("--arm-seed", type=int, default=0, help="which as-built arm")
+
+
+def train_reaction_command(args: argparse.Namespace) -> int:
+    from eval.reaction_training import TrainingConfig, train
+
+    config = TrainingConfig(args.algo, args.timesteps, args.seed, args.scenario, args.env, _env_arguments(args))
+    out = Path(args.out)
+    start = time.perf_counter()
+    path = train(config, out, progress=not args.no_progress)
+    print(f"trained {args.algo.upper()} on {args.scenario} for {args.timesteps} steps in "
+          f"{time.perf_counter() - start:.0f} s; wrote {path} and {out / 'config.json'}")
+    return 0
+
+
+def evaluate_reaction_command(args: argparse.Namespace) -> int:
+    import pandas as pd
+    from tqdm import tqdm
+
+    from eval.reaction import (
+        SUMMARY_METRICS,
+        PolicySpec,
+        ReactionProtocol,
+        comparisons,
+        evaluate_policies,
+        iqm_intervals,
+        plot_intervals,
+        plot_traces,
+        summary_markdown,
+    )
+    from eval.reaction_training import TrainingConfig, train
+    from gmmcd_env.reaction_policies import BASELINES
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    agents = [_agent_spec(text) for text in args.agent or []]
+    notes = []
+    if args.quick:
+        config = TrainingConfig("ppo", QUICK_TIMESTEPS, 0, QUICK_SCENARIO, args.env, _env_arguments(args))
+        start = time.perf_counter()
+        train(config, out / "agent-ppo-quick", progress=not args.no_progress)
+        notes.append(f"--quick: PPO trained for {QUICK_TIMESTEPS} steps on {QUICK_SCENARIO} "
+                     f"({time.perf_counter() - start:.0f} s), a pipeline check, not a trained agent.")
+        agents.append(PolicySpec("ppo-quick", str(out / "agent-ppo-quick")))
+    episodes = QUICK_EPISODES if args.quick and args.episodes is None else (args.episodes or 30)
+    protocol = ReactionProtocol(tuple(args.scenario or SCENARIOS), tuple(range(args.first_seed, args.first_seed + episodes)),
+                                args.env, _env_arguments(args))
+    policies = [PolicySpec(name) for name in BASELINES] + agents
+    for spec in agents:
+        record = json.loads((Path(spec.agent) / "config.json").read_text())
+        notes.append(f"{spec.name}: {record['algo'].upper()}, {record['timesteps']} steps on {record['scenario']} "
+                     f"(training seed {record['seed']}, {record.get('wall_seconds', '?')} s).")
+    notes.append(f"{episodes} seeds ({protocol.seeds[0]}-{protocol.seeds[-1]}) per scenario, trigger {args.trigger}, "
+                 f"arm {args.arm_seed}, {args.env}.")
+    with tqdm(total=len(policies) * len(protocol.scenarios), desc="policy x scenario", disable=args.no_progress) as bar:
+        frame, traces = evaluate_policies(policies, protocol, jobs=args.jobs, progress=bar.update)
+    intervals = pd.concat([iqm_intervals(frame, metric) for metric in SUMMARY_METRICS], ignore_index=True)
+    paired = comparisons(frame, list(dict.fromkeys(spec.name for spec in agents)))
+    frame.to_csv(out / "reaction.csv", index=False)
+    intervals.to_csv(out / "reaction_iqm.csv", index=False)
+    paired.to_csv(out / "reaction_paired.csv", index=False)
+    summary = summary_markdown(frame, intervals, paired, notes)
+    (out / "summary.md").write_text(summary)
+    files = [out / "reaction.csv", out / "summary.md", plot_intervals(intervals, out / "reaction_iqm.png")]
+    if not traces.empty:
+        files.append(plot_traces(traces, out / "force_over_time.png"))
+    print(summary)
+    print(f"wrote {', '.join(str(f) for f in files)}")
+    return 0
+
+
+def _agent_spec(text: str):
+    """``NAME=DIR`` or ``DIR`` (named after the directory) for ``--agent``."""
+    from eval.reaction import PolicySpec
+
+    name, _, path = text.rpartition("=") if "=" in text else ("", "", text)
+    directory = Path(path)
+    if not (directory / "config.json").exists():
+        raise ValueError(f"--agent: {directory} is not a directory written by gmmcd train-reaction (no config.json)")
+    return PolicySpec(name or directory.name, str(directory))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the reaction commands to ``gmmcd``'s subcommands."""
+    from eval.reaction_training import ALGORITHMS
+
+    p = sub.add_parser("train-reaction", help="train a stable-baselines3 agent on the react task (extra 'rl')",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--algo", choices=ALGORITHMS, default="ppo", help="stable-baselines3 algorithm")
+    p.add_argument("--timesteps", type=int, default=50_000, help="agent steps of training")
+    p.add_argument("--seed", type=int, default=0, help="training seed")
+    p.add_argument("--scenario", choices=SCENARIOS, default="hand", help="contact scenario to train on")
+    add_reaction_env_arguments(p)
+    p.add_argument("--out", required=True, help="directory for model.zip and config.json")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=train_reaction_command)
+
+    p = sub.add_parser("evaluate-reaction", help="compare the reaction baselines and saved agents on fixed seeds",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--agent", action="append", metavar="[NAME=]DIR",
+                   help="a directory written by train-reaction; repeat for several")
+    p.add_argument("--scenario", action="append", choices=SCENARIOS, help="repeat for several (default: all)")
+    p.add_argument("--episodes", type=int, help=f"seeds per scenario (default 30; {QUICK_EPISODES} with --quick)")
+    p.add_argument("--first-seed", type=int, default=1000, help="episode seeds run from here")
+    add_reaction_env_arguments(p)
+    p.add_argument("--quick", action="store_true",
+                   help=f"also train a {QUICK_TIMESTEPS}-step PPO agent on {QUICK_SCENARIO}, and use fewer seeds")
+    p.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=evaluate_reaction_command)
