@@ -67,8 +67,10 @@ def train(config: TrainingConfig, out: str | Path, progress: bool = True) -> Pat
     out = Path(out)
     env = config.make_env()
     tensorboard = str(out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
+    # A short run (a smoke test, --quick) collects no more than it trains on: PPO's rollout shrinks to it.
+    rollout = {"n_steps": max(64, min(2048, config.timesteps))} if config.algo == "ppo" else {}
     model = _algorithm(config.algo)("MlpPolicy", env, seed=config.seed, verbose=0, tensorboard_log=tensorboard,
-                                    policy_kwargs=POLICY_KWARGS[config.algo], device="cpu")
+                                    policy_kwargs=POLICY_KWARGS[config.algo], device="cpu", **rollout)
     start = time.perf_counter()
     model.learn(total_timesteps=config.timesteps, progress_bar=progress)
     seconds = time.perf_counter() - start
