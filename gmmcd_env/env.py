@@ -62,7 +62,7 @@ class LowCostArmEnv(gym.Env):
     ## Action Space
 
     ``monitor``: ``Discrete(2)``, the alarm: 1 = "a collision is happening now", 0 = not. The arm's
-    motion does not depend on it. (``react``, a compliant reaction task, is not available yet.)
+    motion does not depend on it. (``react``: see ``gmmcd_env.react.ReactionEnv``.)
 
     ## Observation Space
 
@@ -104,7 +104,8 @@ class LowCostArmEnv(gym.Env):
 
     ## Arguments
 
-    - ``task``: "monitor" (default) or "react" (not available yet).
+    - ``task``: "monitor" (default) or "react": ``gym.make(..., task="react")`` makes the collision-
+      reaction task (``gmmcd_env.react.ReactionEnv``, its own arguments and spaces).
     - ``trajectory``: "test" (default; each joint alternates a sine and constant speed) or
       "excitation" (the looping Fourier excitation of Eq. (10), for collision-free fitting data).
     - ``pushes``: True (default: the version's protocol, ``PushConfig()`` in v1, ``PushConfigV0()`` in

@@ -21,6 +21,7 @@ from gmmcd_env.contacts import SCENARIOS, Contact, ContactSpec, ScenarioConfig, 
 from gmmcd_env.dynamics import ArmDynamics
 from gmmcd_env.env import CONTROL_DT, LowCostArmEnv
 from gmmcd_env.pushes import COLLISION_THRESHOLD
+from gmmcd_env.render import draw_arrow
 from gmmcd_env.trigger import ARM_ARGUMENTS, TRUTH, fitted_trigger
 from gmmcd_env.validation import check_number
 
@@ -290,6 +291,18 @@ class ReactionEnv(LowCostArmEnv):
         self._f_ext = force
         self._tau_ext = self._contact_geometry[1].T @ self._contact_force
         self._push_id = 0 if force > 0.0 else -1
+
+    def render(self):
+        """The arm, with the contact force drawn as an arrow onto the link (length grows with the force)."""
+        if self.render_mode != "rgb_array" or self.contact is None:
+            return super().render()
+        frame = self.hardware.plant.render()
+        if self.contact.force > 0.0:
+            point = self._contact_geometry[0]
+            tail = point - 0.25 * self.contact.spec.normal * (0.4 + 0.6 * min(self.contact.force / 20.0, 2.0))
+            pixels = self.hardware.plant.project(np.stack([tail, point]), frame.shape[1], frame.shape[0])
+            draw_arrow(frame, pixels[0], pixels[1], (30, 90, 220))
+        return frame
 
     # --- what the agent sees -----------------------------------------------------------------------
     def _observation_react(self) -> np.ndarray:

@@ -222,3 +222,14 @@ def test_iqm_intervals_are_rliables_interquartile_mean():
     row = iqm_intervals(frame, "peak_force_n").iloc[0]
     assert row.iqm == pytest.approx(trim_mean(values, 0.25))
     assert row.ci_low < row.iqm < row.ci_high
+
+
+def test_render_draws_the_contact_force():
+    env = make(reaction="clamp", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(20):
+        *_, info = env.step(np.zeros(4))
+    frame = env.render()
+    assert info["contact_force"] > 0 and frame.ndim == 3
+    arrow = (frame[..., 2] > 180) & (frame[..., 0] < 80) & (frame[..., 1] < 140)  # the blue arrow
+    assert arrow.sum() > 20
