@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gmmcd_env.arm import N_JOINTS
+
 
 @dataclass(frozen=True)
 class ControllerGains:
@@ -24,11 +26,14 @@ class ControllerGains:
     40 rad/s so that stiction costs them less tracking.
     """
 
-    natural_frequency: tuple[float, ...] = (25.0, 25.0, 50.0, 40.0)
+    natural_frequency: float | tuple[float, ...] = (25.0, 25.0, 50.0, 40.0)  # one for every joint, or one per joint
     damping_ratio: float = 1.0
 
     def __post_init__(self) -> None:
-        wn = np.atleast_1d(np.asarray(self.natural_frequency, dtype=float))
+        wn = np.asarray(self.natural_frequency, dtype=float)
+        if wn.ndim > 1 or wn.size not in (1, N_JOINTS):
+            raise ValueError(f"ControllerGains.natural_frequency: expected 1 or {N_JOINTS} values (rad/s), "
+                             f"got {self.natural_frequency!r}")
         if np.any(~np.isfinite(wn)) or np.any(wn <= 0) or not (np.isfinite(self.damping_ratio) and self.damping_ratio > 0):
             raise ValueError("ControllerGains: natural frequencies and damping ratio must be positive")
 
@@ -47,13 +52,16 @@ class ComputedTorqueController:
     def __init__(self, gains: ControllerGains = ControllerGains()):
         self.gains = gains
         self._feedforward = np.zeros((0, 0))
+        self._start = 0
 
-    def prepare(self, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray) -> None:
-        """Take a reference (steps x n arrays) to track."""
+    def prepare(self, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray, start: int = 0) -> None:
+        """Take a stretch of reference (steps x n arrays) to track: its row 0 is reference sample ``start``,
+        so that a long reference can be handed over a stretch at a time."""
         self._kp, self._kd = self.gains.kp, self.gains.kd
         self._feedforward = qdd_ref + self._kd * qd_ref + self._kp * q_ref
+        self._start = int(start)
 
     def torque(self, k: int, q: np.ndarray, qd: np.ndarray, mass: np.ndarray, coriolis: np.ndarray,
                gravity: np.ndarray) -> np.ndarray:
         """Torque command at reference sample ``k`` for the measured state, given M, C, g there."""
-        return mass @ (self._feedforward[k] - self._kd * qd - self._kp * q) + coriolis @ qd + gravity
+        return mass @ (self._feedforward[k - self._start] - self._kd * qd - self._kp * q) + coriolis @ qd + gravity

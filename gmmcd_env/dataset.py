@@ -28,8 +28,12 @@ def dataset_columns(n: int = N_JOINTS) -> list[str]:
 def record(env: gym.Env, seed: int, options: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
     """Every step's info of one episode from ``reset(seed=seed, options=options)`` with the alarm off,
     stacked into arrays (steps x ...) under the info's keys."""
+    steps = env.unwrapped.episode_steps
+    if steps is None:
+        raise ValueError("record: the env's episodes are never truncated (episode_seconds=None); "
+                         "record a bounded episode, or step the env yourself")
     env.reset(seed=seed, options=options)
-    infos = [env.step(0)[4] for _ in range(env.unwrapped.episode_steps)]
+    infos = [env.step(0)[4] for _ in range(steps)]
     return {key: np.array([info[key] for info in infos]) for key in infos[0]}
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import inspect
+import math
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -20,7 +22,7 @@ from gmmcd_env.observer import DEFAULT_GAIN, MomentumObserver
 from gmmcd_env.pushes import COLLISION_THRESHOLD, Push, PushConfig, PushConfigV0, sample_pushes, validate_schedule
 from gmmcd_env.render import draw_arrow
 from gmmcd_env.sensing import SensingConfig
-from gmmcd_env.trajectories import Reference, SwitchingMotionConfig, excitation_trajectory, switching_motion
+from gmmcd_env.trajectories import Reference, SwitchingMotion, SwitchingMotionConfig, excitation_trajectory
 from gmmcd_env.validation import check_int, check_number
 
 CONTROL_DT = 0.002  # s, 500 Hz
@@ -31,6 +33,13 @@ TRAJECTORIES = ("excitation", "test")
 VELOCITY_BOUND = 20.0  # rad/s, observation bound
 TORQUE_BOUND = 4.0 * MAX_TORQUE  # Nm, observation bound for commands and residuals
 _ALARM_TYPES = (int, bool, np.int64, np.int32, np.bool_)
+# An episode's reference is sampled (and the controller's feed-forward computed) this many samples at a
+# time: 65.5 s, so that the reference of an episode of up to 65 s is a single stretch.
+REFERENCE_CHUNK = 2**15
+# The test motion's segments and the random pushes are drawn this many seconds of episode at a time,
+# from the env's np_random: the first stretch when the episode is reset, the next ones as it gets there.
+# An episode no longer than this draws exactly what it drew before episodes were drawn in stretches.
+DRAW_SECONDS = 300.0
 
 
 VERSIONS = (0, 1)
@@ -92,7 +101,20 @@ class LowCostArmEnv(gym.Env):
 
     ## Episode End
 
-    Truncated after ``episode_seconds``; never terminated.
+    Truncated after ``episode_seconds`` (never if it is None: continuous monitoring); never terminated.
+    ``step`` after the truncation raises ``gymnasium.error.ResetNeeded``; ``step`` or ``reset`` after
+    ``close`` raises ``gymnasium.error.ClosedEnvironmentError``.
+
+    Episodes of any length cost the same to reset and the same memory: the reference is sampled 65.5 s
+    at a time (``reference`` holds the present stretch, from control step ``reference_start``; for an
+    episode of up to 65 s, the whole reference), and the test motion and the pushes are drawn 300 s at
+    a time (``pushes``: those drawn so far; in an unbounded episode, from the present one on).
+
+    ## Copies
+
+    An env owns a PyBullet client and cannot be copied or pickled (``TypeError``): make another with
+    ``gymnasium.make(env.spec)`` (the same id and arguments) and reset it with the same seed. An env
+    dropped without ``close`` frees its client when it is garbage-collected.
 
     ## Info
 
@@ -121,7 +143,7 @@ class LowCostArmEnv(gym.Env):
     - ``model_armature``: True (default) puts the datasheet rotor inertia (``drive``'s, without the
       unit-to-unit spread) into the controller's and the observer's model, as a careful integrator
       would; False leaves the bare CAD model, whose residual then carries the rotors' inertial torque.
-    - ``episode_seconds``: 60.0 by default. ``physics_substeps``: physics steps per 2 ms control step
+    - ``episode_seconds``: 60.0 by default; None: never truncated. ``physics_substeps``: physics steps per 2 ms control step
       (default 4). ``excitation_seed``: which optimised excitation trajectory (default 0).
     - ``test_motion``: a ``SwitchingMotionConfig``. ``controller_gains``: ``ControllerGains``.
       ``observer_gain``: K_O (default 50). ``render_mode``: None or "rgb_array".
@@ -151,7 +173,7 @@ class LowCostArmEnv(gym.Env):
 
     def __init__(self, task: str = "monitor", trajectory: str = "test", pushes: bool | PushConfig | PushConfigV0 = True,
                  arm_seed: int = 0, model_error_scale: float = 1.0, fidelity: str | Fidelity = "low_cost",
-                 episode_seconds: float = 60.0, physics_substeps: int = DEFAULT_SUBSTEPS, excitation_seed: int = 0,
+                 episode_seconds: float | None = 60.0, physics_substeps: int = DEFAULT_SUBSTEPS, excitation_seed: int = 0,
                  test_motion: SwitchingMotionConfig = SwitchingMotionConfig(),
                  controller_gains: ControllerGains = ControllerGains(),
                  observer_gain: float = DEFAULT_GAIN, render_mode: str | None = None,
@@ -165,12 +187,12 @@ class LowCostArmEnv(gym.Env):
             raise ValueError(f"trajectory: expected one of {TRAJECTORIES}, got {trajectory!r}")
         self.version = version
         self.push_config = resolve_pushes(pushes, version)
-        check_number("episode_seconds", episode_seconds, minimum=CONTROL_DT)  # at least one control step
+        if episode_seconds is not None:
+            check_number("episode_seconds", episode_seconds, minimum=CONTROL_DT)  # at least one control step
         check_number("observer_gain", observer_gain, minimum=0.0, strict=True)
         check_int("excitation_seed", excitation_seed)
-        if np.broadcast_shapes(np.shape(controller_gains.kp), (N_JOINTS,)) != (N_JOINTS,):
-            raise ValueError(f"controller_gains: natural_frequency needs 1 or {N_JOINTS} values, "
-                             f"got {controller_gains.natural_frequency!r}")
+        if not isinstance(controller_gains, ControllerGains):
+            raise ValueError(f"controller_gains: expected a gmmcd_env.ControllerGains, got {controller_gains!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         for name, value, kind in (("sensing", sensing, SensingConfig), ("drive", drive, DriveConfig)):
@@ -183,8 +205,8 @@ class LowCostArmEnv(gym.Env):
         self.task, self.trajectory, self.render_mode = task, trajectory, render_mode
         self.fidelity = resolve_fidelity(fidelity, version)
         self.arm = sample_as_built(arm_seed, model_error_scale, friction_scale)
-        self.episode_seconds = float(episode_seconds)
-        self.episode_steps = int(round(self.episode_seconds / CONTROL_DT))
+        self.episode_seconds = None if episode_seconds is None else float(episode_seconds)
+        self.episode_steps = None if episode_seconds is None else int(round(self.episode_seconds / CONTROL_DT))
         self.test_motion_config = test_motion
         self.controller = ComputedTorqueController(controller_gains)
         # The nominal model: the CAD arm, with the datasheet rotor inertia if there is a rotor to model.
@@ -201,28 +223,31 @@ class LowCostArmEnv(gym.Env):
         self._high = high
         self.pushes: list[Push] = []
         self.reference: Reference | None = None
-        self._closed = False
+        self.reference_start = 0
+        self._closed = self._truncated = False
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("reset() on a closed env: make a new one (gymnasium.make(env.spec))")
         super().reset(seed=seed)
-        rng = self.np_random
-        steps = self.episode_steps + 1
-        if self.excitation is not None:
-            self.reference = self.excitation.sample(CONTROL_DT, steps)
-        else:
-            self.reference = switching_motion(rng, CONTROL_DT, steps, self.test_motion_config)
         options = dict(options or {})
-        if "pushes" in options:
-            self.pushes = validate_schedule(list(options.pop("pushes")), self.episode_seconds)
-        else:
-            self.pushes = sample_pushes(rng, self.episode_seconds, self.push_config) if self.push_config else []
+        scripted = list(options.pop("pushes")) if "pushes" in options else None
         if options:
             raise ValueError(f"options: unknown key(s) {sorted(options)}; known: ['pushes']")
-        self._next_push, self._push, self._push_world_direction = 0, None, None
+        end = math.inf if self.episode_seconds is None else self.episode_seconds
+        self._end_samples = math.inf if self.episode_steps is None else self.episode_steps + 1
+        self._motion, self.pushes, self._drawn_until, self._next_push = None, [], 0.0, 0
+        self._draw_pushes = scripted is None and self.push_config is not None
+        self._draw_stretch()
+        if scripted is not None:
+            self.pushes = validate_schedule(scripted, end)
+        self._push, self._push_world_direction = None, None
         self._geometry_key, self._geometry = None, None
+        self._truncated = False
 
-        q0 = self.reference.q[0]
+        first = self._sample_reference(0, min(REFERENCE_CHUNK, self._end_samples))
+        q0 = first.q[0]
         self.hardware.reset(q0, self.dynamics.gravity(q0))
         self._q, self._qd = self.hardware.measure()
         self._terms = self.dynamics.terms(self._q, self._qd)
@@ -230,16 +255,57 @@ class LowCostArmEnv(gym.Env):
         self._tau = self._residual = np.zeros(N_JOINTS)
         zero = np.zeros((1, N_JOINTS))
         self.controller.prepare(zero + q0, zero, zero)  # the warm-up holds the start pose
+        self._reference_stop = 1
         for _ in range(int(round(WARM_UP_SECONDS / CONTROL_DT))):
             self._control_step(0, None)
-        self.controller.prepare(self.reference.q, self.reference.qd, self.reference.qdd)
+        self._use_stretch(first, 0)
         self._k = 0
         self._ground_truth(0.0)
         return self._observation(), self._info(0.0)
 
+    def _draw_stretch(self) -> None:
+        """Draw the test motion's segments and the random pushes of the next ``DRAW_SECONDS`` of the
+        episode (the first: exactly what the episode drew whole when it was no longer)."""
+        t0, rng = self._drawn_until, self.np_random
+        end = math.inf if self.episode_seconds is None else self.episode_seconds
+        t1 = min(t0 + DRAW_SECONDS, end)
+        # the motion covers the episode's last sample, at episode_steps dt
+        until = (self._end_samples - 1) * CONTROL_DT + CONTROL_DT if t1 == end else t1
+        if self.excitation is None:
+            if self._motion is None:
+                self._motion = SwitchingMotion(rng, CONTROL_DT, until, self.test_motion_config)
+            else:
+                self._motion.extend(rng, until)
+        if self._draw_pushes:
+            if self.episode_seconds is None:  # unbounded: keep the pushes from the present one on
+                del self.pushes[: self._next_push]
+                self._next_push = 0
+            first = self.pushes[-1].push_id + 1 if self.pushes else 0
+            self.pushes += [replace(p, push_id=first + i, start=t0 + p.start)
+                            for i, p in enumerate(sample_pushes(rng, t1 - t0, self.push_config))]
+        self._drawn_until = until
+
+    def _sample_reference(self, start: int, stop: int) -> Reference:
+        """Reference samples ``start`` to ``stop - 1``, drawing the motion and pushes on as far as they reach."""
+        while (stop - 1) * CONTROL_DT >= self._drawn_until:
+            self._draw_stretch()
+        if self.excitation is not None:
+            return self.excitation.sample(CONTROL_DT, stop - start, start)
+        return self._motion.sample(start, stop)
+
+    def _use_stretch(self, ref: Reference, start: int) -> None:
+        """Make ``ref``, the reference from sample ``start`` on, the present stretch, and hand it to the controller."""
+        self.reference, self.reference_start, self._reference_stop = ref, start, start + len(ref)
+        self.controller.prepare(ref.q, ref.qd, ref.qdd, start)
+
     def step(self, action):
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("step() on a closed env: make a new one (gymnasium.make(env.spec))")
         if self.reference is None:
             raise RuntimeError("step() called before reset()")
+        if self._truncated:
+            raise gym.error.ResetNeeded(f"step() after the episode was truncated at {self.episode_seconds} s: "
+                                        "call reset() first")
         alarm = self._check_action(action)
         k = self._k
         self._control_step(k, k * CONTROL_DT)
@@ -249,7 +315,8 @@ class LowCostArmEnv(gym.Env):
         obs = self._observation()
         info = self._info(t)
         reward = 1.0 if alarm == info["in_collision"] else -1.0
-        return obs, reward, False, self._k >= self.episode_steps, info
+        self._truncated = self.episode_steps is not None and self._k >= self.episode_steps
+        return obs, reward, False, self._truncated, info
 
     def _check_action(self, action) -> bool:
         if type(action) in _ALARM_TYPES and (action == 0 or action == 1):  # the common case, cheaply
@@ -266,6 +333,8 @@ class LowCostArmEnv(gym.Env):
     def _control_step(self, k: int, t: float | None) -> None:
         """Command (reference sample ``k``), simulate, measure, observe; ``t`` is None during the
         warm-up (no pushes)."""
+        if k >= self._reference_stop:  # into the next stretch of the reference
+            self._use_stretch(self._sample_reference(k, min(k + REFERENCE_CHUNK, self._end_samples)), k)
         tau = self._command(k)
         force, point, link, jac = (None, None, -1, None) if t is None else self._external_force(t)
         self.hardware.step(tau, force, point, link, jac)

@@ -59,9 +59,9 @@ class FourierTrajectory:
         qdd = -s @ (self.a * kw).T + c @ (self.b * kw).T
         return q, qd, qdd
 
-    def sample(self, dt: float, steps: int) -> Reference:
-        """The trajectory at t = 0, dt, ..., (steps - 1) dt (looping)."""
-        return Reference(*self.evaluate(np.arange(steps) * dt), dt=dt)
+    def sample(self, dt: float, steps: int, start: int = 0) -> Reference:
+        """The trajectory at t = start dt, ..., (start + steps - 1) dt (looping)."""
+        return Reference(*self.evaluate(np.arange(start, start + steps) * dt), dt=dt)
 
 
 def _basis(t: np.ndarray, harmonics: int, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -214,59 +214,109 @@ class SwitchingMotionConfig:
 
 def switching_motion(rng: np.random.Generator, dt: float, steps: int, config: SwitchingMotionConfig = SwitchingMotionConfig(),
                 box: np.ndarray = TEST_BOX) -> Reference:
-    """Draw a test motion: each joint ramps up from rest, then alternates a sine of fixed frequency
+    """Draw a test motion of ``steps`` samples at once (``SwitchingMotion`` draws one as it is needed,
+    draw for draw the same)."""
+    return SwitchingMotion(rng, dt, (steps - 1) * dt + dt, config, box).sample(0, steps)
+
+
+class SwitchingMotion:
+    """The test motion: each joint ramps up from rest, then alternates a sine of fixed frequency
     (an integer number of half periods, so it ends where it began at the same speed) and a
     constant-speed run, turning back before it would leave ``box``. Velocity and acceleration are
-    continuous (every segment joins at zero acceleration)."""
-    t = np.arange(steps) * dt
-    q, qd, qdd = (np.zeros((steps, len(box))) for _ in range(3))
-    for j, (lo, hi) in enumerate(box):
-        w = 2 * math.pi * rng.uniform(*config.frequency_hz)
-        # A slow sine at high speed would swing wider than the joint's range: cap the speed so that a
-        # full swing plus the ramp fits in 80 % of it.
-        v = min(rng.uniform(*config.speed), 0.8 * (hi - lo) / (2 / w + config.ramp_seconds))
-        amp = v / w
-        segments = _joint_segments(rng, config, lo + amp, hi - amp, v, w, t[-1] + dt)
-        for start, kind, length, q0, v0, extra in segments:
-            sel = (t >= start) & (t < start + length)
-            tau = t[sel] - start
-            if kind == "ramp":  # half-cosine from rest to v0
-                q[sel, j] = q0 + v0 / 2 * (tau - length / math.pi * np.sin(math.pi * tau / length))
-                qd[sel, j] = v0 / 2 * (1 - np.cos(math.pi * tau / length))
-                qdd[sel, j] = v0 / 2 * math.pi / length * np.sin(math.pi * tau / length)
-            elif kind == "constant":
-                q[sel, j], qd[sel, j] = q0 + v0 * tau, v0
-            else:  # sine entered at speed v0
-                q[sel, j] = q0 + v0 / extra * np.sin(extra * tau)
-                qd[sel, j] = v0 * np.cos(extra * tau)
-                qdd[sel, j] = -v0 * extra * np.sin(extra * tau)
-    return Reference(q, qd, qdd, dt)
+    continuous (every segment joins at zero acceleration).
+
+    Segments are drawn from ``rng`` up to time ``until`` (joint by joint) and later on by ``extend``,
+    and sampled a stretch at a time by ``sample``, so an episode of any length costs memory and time
+    per stretch, not for the whole: segments behind the last stretch sampled are forgotten.
+    """
+
+    def __init__(self, rng: np.random.Generator, dt: float, until: float,
+                 config: SwitchingMotionConfig = SwitchingMotionConfig(), box: np.ndarray = TEST_BOX):
+        self.dt, self.config = float(dt), config
+        self.joints: list[_JointSegments] = []
+        for lo, hi in box:
+            w = 2 * math.pi * rng.uniform(*config.frequency_hz)
+            # A slow sine at high speed would swing wider than the joint's range: cap the speed so that a
+            # full swing plus the ramp fits in 80 % of it.
+            v = min(rng.uniform(*config.speed), 0.8 * (hi - lo) / (2 / w + config.ramp_seconds))
+            amp = v / w
+            joint = _JointSegments(rng, config, lo + amp, hi - amp, v, w)
+            joint.extend(rng, until)
+            self.joints.append(joint)
+        self.until = float(until)
+
+    def extend(self, rng: np.random.Generator, until: float) -> None:
+        """Draw every joint's segments on until time ``until`` (s), joint by joint."""
+        for joint in self.joints:
+            joint.extend(rng, until)
+        self.until = max(self.until, float(until))
+
+    def sample(self, start: int, stop: int) -> Reference:
+        """Samples ``start`` to ``stop - 1`` (at t = k dt); they must lie before ``until``, and
+        ``start`` at or after that of the previous call."""
+        if (stop - 1) * self.dt >= self.until:
+            raise ValueError(f"SwitchingMotion.sample: sample {stop - 1} lies past the drawn {self.until} s; extend first")
+        t = np.arange(start, stop) * self.dt
+        q, qd, qdd = (np.zeros((len(t), len(self.joints))) for _ in range(3))
+        for j, joint in enumerate(self.joints):
+            joint.forget_before(t[0])
+            for seg_start, kind, length, q0, v0, extra in joint.segments:
+                if seg_start > t[-1]:
+                    break
+                lo, hi = np.searchsorted(t, seg_start), np.searchsorted(t, seg_start + length)  # seg_start <= t < end
+                tau = t[lo:hi] - seg_start
+                if kind == "ramp":  # half-cosine from rest to v0
+                    q[lo:hi, j] = q0 + v0 / 2 * (tau - length / math.pi * np.sin(math.pi * tau / length))
+                    qd[lo:hi, j] = v0 / 2 * (1 - np.cos(math.pi * tau / length))
+                    qdd[lo:hi, j] = v0 / 2 * math.pi / length * np.sin(math.pi * tau / length)
+                elif kind == "constant":
+                    q[lo:hi, j], qd[lo:hi, j] = q0 + v0 * tau, v0
+                else:  # sine entered at speed v0
+                    q[lo:hi, j] = q0 + v0 / extra * np.sin(extra * tau)
+                    qd[lo:hi, j] = v0 * np.cos(extra * tau)
+                    qdd[lo:hi, j] = -v0 * extra * np.sin(extra * tau)
+        return Reference(q, qd, qdd, self.dt)
 
 
-def _joint_segments(rng, config, lo, hi, v, w, duration):
-    """Segments (start, kind, length, q_start, v_start, omega) of one joint, sine centres kept in [lo, hi]."""
-    ramp = config.ramp_seconds
-    direction = rng.choice([-1.0, 1.0])
-    ramp_travel = v * ramp / 2
-    q0 = rng.uniform(lo + ramp_travel, hi - ramp_travel)
-    segments = [(0.0, "ramp", ramp, q0, direction * v, 0.0)]
-    t, qpos = ramp, q0 + direction * ramp_travel
-    while t < duration:
-        # Sine: pick the number of half periods so that it leaves heading towards the larger room.
-        room_up, room_down = hi - qpos, qpos - lo
-        heading = 1.0 if room_up >= room_down else -1.0
-        half = int(rng.integers(1, config.max_half_periods + 1))
-        if (direction * (-1) ** half) != heading:
-            half = half + 1 if half < config.max_half_periods else half - 1
-        length = half * math.pi / w
-        segments.append((t, "sine", length, qpos, direction * v, w))
-        t += length
-        direction *= (-1) ** half
-        # Constant speed, as long as the room ahead allows.
-        room = (hi - qpos) if direction > 0 else (qpos - lo)
-        length = min(rng.uniform(*config.constant_seconds), max(room, 0.0) / v)
-        if length > 0:
-            segments.append((t, "constant", length, qpos, direction * v, 0.0))
+class _JointSegments:
+    """One joint's segments (start, kind, length, q_start, v_start, omega), sine centres kept in [lo, hi],
+    drawn on demand; ``t``, ``qpos`` and ``direction`` are where the next segment starts."""
+
+    def __init__(self, rng: np.random.Generator, config: SwitchingMotionConfig, lo: float, hi: float, v: float,
+                 w: float):
+        self.config, self.lo, self.hi, self.v, self.w = config, lo, hi, v, w
+        ramp = config.ramp_seconds
+        self.direction = rng.choice([-1.0, 1.0])
+        ramp_travel = v * ramp / 2
+        q0 = rng.uniform(lo + ramp_travel, hi - ramp_travel)
+        self.segments = [(0.0, "ramp", ramp, q0, self.direction * v, 0.0)]
+        self.t, self.qpos = ramp, q0 + self.direction * ramp_travel
+
+    def extend(self, rng: np.random.Generator, until: float) -> None:
+        """Append segments until one ends at or after ``until`` (s)."""
+        config, lo, hi, v, w = self.config, self.lo, self.hi, self.v, self.w
+        t, qpos, direction = self.t, self.qpos, self.direction
+        while t < until:
+            # Sine: pick the number of half periods so that it leaves heading towards the larger room.
+            room_up, room_down = hi - qpos, qpos - lo
+            heading = 1.0 if room_up >= room_down else -1.0
+            half = int(rng.integers(1, config.max_half_periods + 1))
+            if (direction * (-1) ** half) != heading:
+                half = half + 1 if half < config.max_half_periods else half - 1
+            length = half * math.pi / w
+            self.segments.append((t, "sine", length, qpos, direction * v, w))
             t += length
-            qpos += direction * v * length
-    return segments
+            direction *= (-1) ** half
+            # Constant speed, as long as the room ahead allows.
+            room = (hi - qpos) if direction > 0 else (qpos - lo)
+            length = min(rng.uniform(*config.constant_seconds), max(room, 0.0) / v)
+            if length > 0:
+                self.segments.append((t, "constant", length, qpos, direction * v, 0.0))
+                t += length
+                qpos += direction * v * length
+        self.t, self.qpos, self.direction = t, qpos, direction
+
+    def forget_before(self, t: float) -> None:
+        """Drop the segments that end at or before time ``t``."""
+        keep = next((i for i, s in enumerate(self.segments) if s[0] + s[2] > t), len(self.segments))
+        del self.segments[:keep]
