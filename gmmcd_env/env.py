@@ -226,6 +226,12 @@ class LowCostArmEnv(gym.Env):
         self.reference_start = 0
         self._closed = self._truncated = False
 
+    def __reduce_ex__(self, protocol):
+        """Refuse copy.copy, copy.deepcopy and pickle: a copy would share (and could close) this env's client."""
+        make = f"gymnasium.make(env.spec)  # {self.spec.id}" if self.spec is not None else "gmmcd_env.LowCostArmEnv(**kwargs)"
+        raise TypeError(f"{type(self).__name__} cannot be copied or pickled: it owns a PyBullet physics client. "
+                        f"Make a fresh env with the same arguments instead ({make}) and reset it with the same seed")
+
     # --- episode -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         if self._closed:
@@ -434,6 +440,8 @@ class LowCostArmEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("render() on a closed env: make a new one (gymnasium.make(env.spec))")
         frame = self.hardware.plant.render()
         push = self._push if self._f_ext > 0 else None
         if push is not None:

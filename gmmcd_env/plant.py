@@ -13,11 +13,42 @@ of them.
 
 from __future__ import annotations
 
+import ctypes
+import os
+import sys
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
+
+
+def _import_pybullet_quietly():
+    """``import pybullet`` without the "pybullet build time" line its C module prints (to stderr or
+    stdout, by build) at every command's start: fds 1 and 2 point to the null device meanwhile."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no standard streams to silence
+        import pybullet
+
+        return pybullet
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            import pybullet
+
+            ctypes.CDLL(None).fflush(None)  # C's buffered output goes to the null device too
+    finally:
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
+    return pybullet
+
+
+pb = _import_pybullet_quietly()
 
 GRAVITY = 9.81  # m/s^2, the same constant as Pinocchio's default model.gravity
 
@@ -39,8 +70,9 @@ class Plant:
     def __init__(self, urdf_path: str | Path, control_dt: float, substeps: int = 1):
         self.control_dt, self.substeps = float(control_dt), int(substeps)
         self.physics_dt = self.control_dt / self.substeps
-        self.client = pb.connect(pb.DIRECT)
-        c = self.client
+        self.client = c = pb.connect(pb.DIRECT)
+        # An env dropped without close() frees its client (about 28 MB) when it is collected.
+        self._disconnect = weakref.finalize(self, pb.disconnect, physicsClientId=c)
         pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
         pb.setTimeStep(self.control_dt, physicsClientId=c)
         pb.setPhysicsEngineParameter(numSubSteps=self.substeps, physicsClientId=c)
@@ -60,7 +92,9 @@ class Plant:
             pb.changeDynamics(self.body, j, maxJointVelocity=1e3, physicsClientId=c)
         self._release_motors()
         self._initial_state = pb.saveState(physicsClientId=c)
-        self._closed = False
+
+    def __reduce_ex__(self, protocol):
+        raise TypeError("a Plant cannot be copied or pickled: it owns a PyBullet client; make another one")
 
     def _release_motors(self) -> None:
         """Switch off PyBullet's default velocity motors (they would hold every joint)."""
@@ -134,6 +168,4 @@ class Plant:
 
     def close(self) -> None:
         """Disconnect the client; safe to call more than once."""
-        if not self._closed:
-            pb.disconnect(physicsClientId=self.client)
-            self._closed = True
+        self._disconnect()
