@@ -8,11 +8,18 @@ A detector follows scikit-learn's conventions: the constructor only stores param
 larger meaning more likely a collision; online, ``reset()`` then ``update(obs, info)`` gives the
 same numbers step by step inside the control loop. ``joint_scores`` gives one number per row and
 joint, whose largest is ``score``: which joint raised an alarm. It is optional for plug-in detectors.
+
+``fit`` on data with rows labelled ``in_collision`` warns (``CollisionInFitDataWarning``) and fits on
+every row all the same: which rows are collision-free enough is the caller's choice (typically
+``data[~data["in_collision"]]``); detectors of the "supervised" track, which learn from the labels,
+do not warn. Scoring data that holds joints besides the fitted ones warns (``UnfittedJointsWarning``,
+naming both) and scores the fitted joints only.
 """
 
 from __future__ import annotations
 
 import re
+import warnings
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,6 +31,24 @@ from gmmcd_env.dataset import PER_JOINT
 
 # dataset column prefix -> key of the env's info dict, for what a detector may read (not the ground truth)
 SIGNALS = {prefix: key for prefix, key in PER_JOINT.items() if prefix != "tau_ext"}
+
+
+class CollisionInFitDataWarning(UserWarning):
+    """``fit`` was given rows labelled ``in_collision``."""
+
+
+class UnfittedJointsWarning(UserWarning):
+    """Data to score holds joints the detector was not fitted on (they are ignored)."""
+
+
+def check_finite(owner: str, values: np.ndarray, columns: list[str]) -> None:
+    """Raise a ValueError naming ``owner``, the number of rows and the columns if ``values`` (rows x
+    columns) holds NaN or inf."""
+    finite = np.isfinite(values)
+    if not finite.all():
+        bad = [c for c, ok in zip(columns, finite.all(axis=0)) if not ok]
+        raise ValueError(f"{owner}: {int((~finite.all(axis=1)).sum())} row(s) hold NaN or inf in {bad}; "
+                         "drop or fill them first")
 
 
 def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
@@ -57,6 +82,7 @@ class Detector(BaseEstimator):
         if not 0.0 < self.fit_quantile < 1.0:
             raise ValueError(f"fit_quantile: expected a fraction in (0, 1), got {self.fit_quantile!r}")
         self._check_frame(data)
+        self._warn_collisions(data)
         joints = joint_indices(data, self.signals)
         if not joints:
             raise ValueError(f"{type(self).__name__}.fit: data has no joint with all of the columns "
@@ -114,6 +140,22 @@ class Detector(BaseEstimator):
         if not hasattr(self, "threshold_"):
             raise NotFittedError(f"{type(self).__name__} is not fitted yet: call fit(collision_free_data) first")
 
+    def _warn_collisions(self, data: pd.DataFrame) -> None:
+        """Warn if fitting ``data`` holds rows labelled ``in_collision`` (not for supervised detectors)."""
+        if self.track != "supervised" and "in_collision" in data.columns:
+            n = int(data["in_collision"].astype(bool).sum())
+            if n:
+                warnings.warn(f"{type(self).__name__}.fit: {n} of {len(data)} row(s) are labelled in_collision, and a "
+                              "detector learns collision-free behaviour; fit on data[~data['in_collision']]",
+                              CollisionInFitDataWarning, stacklevel=3)
+
+    def _warn_unfitted_joints(self, data: pd.DataFrame) -> None:
+        """Warn if ``data`` holds joints besides the fitted ones."""
+        extra = sorted(set(joint_indices(data, self.signals)) - set(self.joints_))
+        if extra:
+            warnings.warn(f"{type(self).__name__}: data holds joint(s) {extra} besides the fitted {self.joints_}; "
+                          f"only joints {self.joints_} are scored", UnfittedJointsWarning, stacklevel=4)
+
     def _check_frame(self, data: pd.DataFrame) -> None:
         if not isinstance(data, pd.DataFrame):
             raise ValueError(f"{type(self).__name__}: expected a pandas DataFrame, got {type(data).__name__}")
@@ -128,11 +170,8 @@ class Detector(BaseEstimator):
             raise ValueError(f"{type(self).__name__}: data lacks column(s) {missing} (fitted on joints {joints})")
         if len(data) == 0:
             raise ValueError(f"{type(self).__name__}: data has no rows")
+        self._warn_unfitted_joints(data)
         values = data[columns].to_numpy(dtype=float)
-        bad = ~np.isfinite(values).all(axis=1)
-        if bad.any():
-            cols = [c for c, b in zip(columns, ~np.isfinite(values).all(axis=0)) if b]
-            raise ValueError(f"{type(self).__name__}: {int(bad.sum())} row(s) hold NaN or inf in {cols}; "
-                             "drop or fill them first")
+        check_finite(type(self).__name__, values, columns)
         n = len(joints)
         return {p: values[:, k * n : (k + 1) * n] for k, p in enumerate(self.signals)}

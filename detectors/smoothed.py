@@ -12,6 +12,7 @@ and uneven sampling work. The default 50 ms is a quarter of the shortest push of
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,7 @@ import pandas as pd
 from scipy.signal import lfilter
 from sklearn.base import clone
 
-from detectors.base import SIGNALS, Detector, joint_indices
+from detectors.base import SIGNALS, CollisionInFitDataWarning, Detector, UnfittedJointsWarning, check_finite, joint_indices
 from detectors.gmm import GMMDetector
 from detectors.residual import IdentifiedFriction, TotalResidual
 from gmmcd_env.validation import check_number
@@ -47,20 +48,32 @@ class LowPassed(Detector):
         inner = clone(self.detector) if self.detector is not None else self.base()
         inner.set_params(**{k: v for k, v in (("threshold", self.threshold), ("fit_quantile", self.fit_quantile))
                             if v is not None})
-        self.detector_ = inner.fit(self._smooth(data))
+        self._check_frame(data)
+        self._warn_collisions(data)
+        with warnings.catch_warnings():  # warned above, in this detector's name
+            warnings.simplefilter("ignore", CollisionInFitDataWarning)
+            self.detector_ = inner.fit(self._smooth(data))
         self.joints_, self.threshold_ = inner.joints_, inner.threshold_
         self._keys = [SIGNALS[p] for p in inner.signals]
         self.reset()
         return self
 
     def score(self, data: pd.DataFrame) -> np.ndarray:
-        self._check_fitted()
-        return self.detector_.score(self._smooth(data))
+        return self._inner("score", data)
 
     def joint_scores(self, data: pd.DataFrame) -> np.ndarray:
         """The wrapped detector's joint scores of the low-passed ``data``."""
+        return self._inner("joint_scores", data)
+
+    def _inner(self, method: str, data: pd.DataFrame) -> np.ndarray:
+        """The wrapped detector's ``method`` on ``data`` with the fitted joints' signals low-passed."""
         self._check_fitted()
-        return self.detector_.joint_scores(self._smooth(data))
+        self._check_frame(data)
+        self._warn_unfitted_joints(data)
+        smoothed = self._smooth(data, self.joints_)
+        with warnings.catch_warnings():  # warned above, in this detector's name
+            warnings.simplefilter("ignore", UnfittedJointsWarning)
+            return getattr(self.detector_, method)(smoothed)
 
     def reset(self) -> None:
         self._state: dict[str, np.ndarray] | None = None
@@ -77,23 +90,27 @@ class LowPassed(Detector):
         self._t = float(info["t"])
         return self.detector_.update(obs, {**info, **self._state})
 
-    def _smooth(self, data: pd.DataFrame) -> pd.DataFrame:
-        """``data`` with every signal column low-passed, episode by episode (in row order)."""
-        if not isinstance(data, pd.DataFrame):
-            raise ValueError(f"LowPassed: expected a pandas DataFrame, got {type(data).__name__}")
+    def _smooth(self, data: pd.DataFrame, joints: list[int] | None = None) -> pd.DataFrame:
+        """``data`` with the signal columns of ``joints`` (default: every joint it has) low-passed, episode
+        by episode (in row order)."""
+        name = type(self).__name__
+        joints = joint_indices(data, self.signals) if joints is None else joints
         if len(data) == 0:
-            raise ValueError("LowPassed: data has no rows")
+            raise ValueError(f"{name}: data has no rows")
         if "t" not in data.columns:
-            raise ValueError("LowPassed: data lacks the column 't' (sample times set the filter)")
-        joints = joint_indices(data, self.signals)
+            raise ValueError(f"{name}: data lacks the column 't' (sample times set the filter)")
         columns = [f"{p}{i}" for p in self.signals for i in joints]
+        missing = [c for c in columns if c not in data.columns]
+        if missing:
+            raise ValueError(f"{name}: data lacks column(s) {missing} (fitted on joints {joints})")
         t = data["t"].to_numpy(dtype=float)
         x = data[columns].to_numpy(dtype=float)
+        check_finite(name, x, columns)  # before the filter spreads a NaN over the rest of the episode
         episode = data["episode"].to_numpy() if "episode" in data.columns else np.zeros(len(data))
         start = np.r_[True, episode[1:] != episode[:-1]]
         step = np.diff(t, prepend=t[:1])
         if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
-            raise ValueError("LowPassed: the column 't' must be finite and increase within each episode")
+            raise ValueError(f"{name}: the column 't' must be finite and increase within each episode")
         step[start] = 0.0  # an episode's first sample starts the filter; the gap before it is meaningless
         y = np.empty_like(x)
         bounds = [*np.flatnonzero(start), len(x)]

@@ -15,6 +15,10 @@ CAD model with nominal actuators and no cable):
   20 % spread; reflected rotor inertia 5 % around the datasheet's (an assumption: no datasheet states a
   tolerance for it; the torque constant's spread).
 
+``model_error_scale`` is at most 2 (``MAX_MODEL_ERROR_SCALE``): wider spreads draw arms that are not
+physical (friction direction offsets past 100 %, so negative friction levels) and, for the slender
+links whose principal moments nearly meet the triangle inequality, inertias that cannot be drawn.
+
 ``friction_scale`` multiplies every actuator's static, Coulomb and viscous friction (1.0: levels around
 the paper's bench values; worn gears have more).
 """
@@ -36,6 +40,7 @@ DATASHEET_TORQUE_CONSTANT = 0.94  # Nm/A
 NOMINAL_BACKLASH = math.radians(0.1)
 AS_BUILT_TOTAL_MASS = 3.2  # kg, weighed, cable included
 CAD_TOTAL_MASS = sum(link.mass for link in CAD_LINKS)
+MAX_MODEL_ERROR_SCALE = 2.0  # see the module's docstring
 
 
 @dataclass(frozen=True)
@@ -104,8 +109,9 @@ def _perturb_inertia(inertia: np.ndarray, mass_ratio: float, scale: float, rng: 
         new = moments * mass_ratio * np.exp(scale * 0.10 * rng.standard_normal(3))
         if np.all(new > 0) and all(new[i] + new[(i + 1) % 3] >= new[(i + 2) % 3] for i in range(3)):
             break
-    else:  # pragma: no cover - the spread is far too small for this to happen
-        raise RuntimeError("could not draw a valid inertia tensor")
+    else:  # rare below the maximum scale: 3 arms in 500 at scale 2, none at 1
+        raise RuntimeError(f"no valid inertia tensor in 100 draws at model_error_scale={scale}: "
+                           "use another arm_seed or a smaller model_error_scale")
     rot = tilt @ axes
     return rot @ np.diag(new) @ rot.T
 
@@ -115,6 +121,9 @@ def sample_as_built(arm_seed: int, model_error_scale: float = 1.0, friction_scal
     ``friction_scale`` every friction level."""
     arm_seed = check_int("arm_seed", arm_seed)
     s = check_number("model_error_scale", model_error_scale, minimum=0.0)
+    if s > MAX_MODEL_ERROR_SCALE:
+        raise ValueError(f"model_error_scale: expected at most {MAX_MODEL_ERROR_SCALE} (twice the default spread; "
+                         f"wider spreads give unphysical arms), got {model_error_scale!r}")
     friction_scale = check_number("friction_scale", friction_scale, minimum=0.0, strict=True)
     rng = np.random.default_rng([int(arm_seed), 0x6A4D])
     n = N_JOINTS
