@@ -228,9 +228,11 @@ class LowCostArmEnv(gym.Env):
 
     def __reduce_ex__(self, protocol):
         """Refuse copy.copy, copy.deepcopy and pickle: a copy would share (and could close) this env's client."""
-        make = f"gymnasium.make(env.spec)  # {self.spec.id}" if self.spec is not None else "gmmcd_env.LowCostArmEnv(**kwargs)"
-        raise TypeError(f"{type(self).__name__} cannot be copied or pickled: it owns a PyBullet physics client. "
-                        f"Make a fresh env with the same arguments instead ({make}) and reset it with the same seed")
+        cls = type(self)
+        made = f" (id {self.spec.id})" if self.spec is not None else ""
+        raise TypeError(f"{cls.__name__} cannot be copied or pickled: it owns a PyBullet physics client. Make a fresh "
+                        f"env with the same arguments instead, gymnasium.make(env.spec){made} or "
+                        f"{cls.__module__}.{cls.__qualname__}(...), and reset it with the same seed")
 
     # --- episode -----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
