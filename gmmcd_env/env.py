@@ -143,8 +143,9 @@ class LowCostArmEnv(gym.Env):
     - ``model_armature``: True (default) puts the datasheet rotor inertia (``drive``'s, without the
       unit-to-unit spread) into the controller's and the observer's model, as a careful integrator
       would; False leaves the bare CAD model, whose residual then carries the rotors' inertial torque.
-    - ``episode_seconds``: 60.0 by default; None: never truncated. ``physics_substeps``: physics steps per 2 ms control step
-      (default 4). ``excitation_seed``: which optimised excitation trajectory (default 0).
+    - ``episode_seconds``: 60.0 by default; None: never truncated. ``physics_substeps``: physics steps
+      per 2 ms control step (default 4). ``excitation_seed``: which optimised excitation trajectory
+      (default 0).
     - ``test_motion``: a ``SwitchingMotionConfig``. ``controller_gains``: ``ControllerGains``.
       ``observer_gain``: K_O (default 50). ``render_mode``: None or "rgb_array".
     - ``version``: set by the registration (``LowCostArm-v0`` passes 0); prefer the env id.
