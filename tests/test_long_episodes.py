@@ -178,3 +178,10 @@ def test_reset_costs_the_same_at_any_length():
         cost, samples = median_reset_seconds(seconds)
         assert samples == env_module.REFERENCE_CHUNK
         assert cost < 3 * base + 0.05, (seconds, cost, base)  # the bar is 2x; slack for a busy machine
+
+
+def test_an_unbounded_episode_cannot_be_recorded_whole():
+    env = gym.make(gmmcd_env.ENV_ID, episode_seconds=None)
+    with pytest.raises(ValueError, match="never truncated"):
+        record(env, 0)
+    env.close()
