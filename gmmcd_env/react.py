@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -211,8 +212,12 @@ class ReactionEnv(LowCostArmEnv):
         return position, jac @ self.reference.qd[k], rotation
 
     def step(self, action):
+        if self._closed:
+            raise gym.error.ClosedEnvironmentError("step() on a closed env: make a new one (gymnasium.make(env.spec))")
         if self.contact is None:
             raise RuntimeError("step() called before reset()")
+        if self._truncated:
+            raise gym.error.ResetNeeded("step() after the reaction window ended: call reset() first")
         a = np.asarray(action, dtype=float)
         if a.shape != (N_JOINTS,) or not np.isfinite(a).all():
             raise ValueError(f"action: expected {N_JOINTS} finite torque offsets in [-1, 1], got {action!r}")
@@ -244,7 +249,7 @@ class ReactionEnv(LowCostArmEnv):
             if self._window_k >= self.window_steps:
                 break
         reward = -sum(getattr(weights, name) * value for name, value in terms.items())
-        truncated = self._window_k >= self.window_steps
+        truncated = self._truncated = self._window_k >= self.window_steps
         info = self._react_info(info, terms)
         if truncated:
             info["episode"] = self.episode_figures()

@@ -260,7 +260,7 @@ def test_bad_action_raises(action):
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
     ({"bogus_option": 1}, TypeError, "bogus_option"),
     ({"task": "bogus"}, ValueError, "task"),
-    ({"task": "react"}, NotImplementedError, "react"),
+    ({"task": "react", "reaction": "bogus"}, ValueError, "reaction"),
     ({"trajectory": "bogus"}, ValueError, "trajectory"),
     ({"pushes": "yes"}, ValueError, "pushes"),
     ({"arm_seed": -1}, ValueError, "arm_seed"),

@@ -233,3 +233,18 @@ def test_render_draws_the_contact_force():
     assert info["contact_force"] > 0 and frame.ndim == 3
     arrow = (frame[..., 2] > 180) & (frame[..., 0] < 80) & (frame[..., 1] < 140)  # the blue arrow
     assert arrow.sum() > 20
+
+
+def test_react_refuses_steps_after_its_window_and_after_close():
+    env = make(reaction="clamp").unwrapped
+    obs, _ = env.reset(seed=0)
+    truncated = False
+    while not truncated:
+        *_, truncated, _ = env.step(np.zeros(4))
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(4))
+    env.reset(seed=1)
+    env.step(np.zeros(4))
+    env.close()
+    with pytest.raises(gym.error.ClosedEnvironmentError):
+        env.step(np.zeros(4))
