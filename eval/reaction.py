@@ -46,7 +46,7 @@ class PolicySpec:
             return BASELINES[self.name](env)
         from eval.reaction_training import Agent
 
-        return Agent(self.agent).bind(env)
+        return Agent(self.agent)
 
 
 @dataclass(frozen=True)

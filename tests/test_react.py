@@ -180,7 +180,7 @@ def test_training_smoke_and_saved_agent_acts(tmp_path):
     path = train(TrainingConfig("ppo", 128, 0, "clamp", env={"trigger": "truth"}), tmp_path / "agent", progress=False)
     assert path.exists() and (tmp_path / "agent" / "config.json").exists()
     env = make(reaction="clamp")
-    agent = Agent(tmp_path / "agent").bind(env)
+    agent = Agent(tmp_path / "agent")
     obs, _ = env.reset(seed=0)
     action, _ = agent.predict(obs)
     assert env.action_space.contains(np.asarray(action, np.float32))
