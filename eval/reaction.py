@@ -80,7 +80,7 @@ def run_episode(env: gym.Env, policy, seed: int, trace: bool = False) -> tuple[d
         done = terminated or truncated
         if trace:
             rows.append((info["time_since_trigger"], info["contact_force"]))
-    figures = {**info["episode"], "success": bool(info["is_success"]), "return": total}
+    figures = {**info["reaction"], "success": bool(info["is_success"]), "return": total}
     return figures, (pd.DataFrame(rows, columns=["t", "contact_force_n"]) if trace else None)
 
 

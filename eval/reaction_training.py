@@ -69,7 +69,9 @@ def train(config: TrainingConfig, out: str | Path, progress: bool = True) -> Pat
     """Train an agent as ``config`` says and save it to directory ``out``; returns the model's path."""
     out = Path(out)
     _, dummy, normalize = _sb3()
-    env = normalize(dummy([config.make_env]), norm_obs=True, norm_reward=True, clip_obs=CLIP_OBSERVATION)
+    from stable_baselines3.common.monitor import Monitor as monitor
+    env = normalize(dummy([lambda: monitor(config.make_env())]), norm_obs=True, norm_reward=True,
+                    clip_obs=CLIP_OBSERVATION)
     env.seed(config.seed)
     tensorboard = str(out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
     # A short run (a smoke test, --quick) collects no more than it trains on: PPO's rollout shrinks to it.

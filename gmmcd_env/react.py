@@ -89,7 +89,7 @@ class ReactionEnv(LowCostArmEnv):
     Truncated after ``reaction_seconds``; never terminated. At the end, ``info["is_success"]``: the
     contact force stayed below ``relief_force`` over the window's second half, and, if the person had
     withdrawn by then, the arm was back within ``recovery_tolerance`` rad of its reference (worst joint,
-    mean over the last 0.25 s). ``info["episode"]`` holds the episode's figures (peak force, impulse,
+    mean over the last 0.25 s). ``info["reaction"]`` holds the episode's figures (peak force, impulse,
     contact time, recovery error).
 
     ## Info
@@ -252,8 +252,8 @@ class ReactionEnv(LowCostArmEnv):
         truncated = self._truncated = self._window_k >= self.window_steps
         info = self._react_info(info, terms)
         if truncated:
-            info["episode"] = self.episode_figures()
-            info["is_success"] = self._success(info["episode"])
+            info["reaction"] = self.episode_figures()
+            info["is_success"] = self._success(info["reaction"])
         return self._observation_react(), float(reward), False, truncated, info
 
     def _advance(self) -> dict[str, Any]:

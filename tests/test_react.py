@@ -62,11 +62,11 @@ def test_react_is_deterministic_per_seed_and_episodes_end_with_their_figures():
     assert [i["contact_force"] for i in a] == [i["contact_force"] for i in b]
     assert len(a) - 1 == 200  # 2 s at 100 Hz
     end = a[-1]
-    assert {"peak_force_n", "impulse_ns", "contact_s", "recovery_error_rad"} <= set(end["episode"])
+    assert {"peak_force_n", "impulse_ns", "contact_s", "recovery_error_rad"} <= set(end["reaction"])
     assert isinstance(end["is_success"], bool)
     forces = np.array([i["contact_force"] for i in a[1:]])
-    assert forces.max() <= end["episode"]["peak_force_n"] <= 1.05 * forces.max()  # the peak of every 2 ms step
-    assert end["episode"]["impulse_ns"] == pytest.approx(forces.sum() * 0.01, rel=0.2)  # agent steps of 10 ms
+    assert forces.max() <= end["reaction"]["peak_force_n"] <= 1.05 * forces.max()  # the peak of every 2 ms step
+    assert end["reaction"]["impulse_ns"] == pytest.approx(forces.sum() * 0.01, rel=0.2)  # agent steps of 10 ms
 
 
 def test_contact_ground_truth_is_the_force_through_the_jacobian_and_ideal_residual_matches_it():
