@@ -1,8 +1,9 @@
 """Leaderboard outputs: CSVs, Markdown, ROC plots, the critical-difference diagram and the paper's
 figures (PNG), and one self-contained HTML report.
 
-Everything is written to a temporary directory beside ``out`` and moved into place at the end, so
-an interrupted or failed run never leaves a half-written output directory.
+Everything is written to a temporary directory beside ``out`` and moved into place at the end
+(``gmmcd_env.output_dir``), so an interrupted or failed run never leaves a half-written output
+directory, and a file gmmcd did not write is never deleted.
 """
 
 from __future__ import annotations
@@ -10,8 +11,6 @@ from __future__ import annotations
 import base64
 import html
 import re
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from matplotlib.figure import Figure
 
 from eval import paper_figures, stats
 from eval.leaderboard import MIN_ARMS_TO_RANK, TARGET_TP, LeaderboardResult
+from gmmcd_env.output_dir import output_dir
 
 TPR_GRID = paper_figures.TPR_GRID
 COLUMNS_SHOWN = ["detector", "track", "rank", "group", "fp_at_tp90", "fp_at_tp90_ci", "tp_at_fp5", "auc",
@@ -205,12 +205,11 @@ def html_report(result: LeaderboardResult, table: pd.DataFrame, images: dict[str
     return "\n".join(parts)
 
 
-def write_outputs(result: LeaderboardResult, out: str | Path) -> dict[str, Path]:
-    """Write every output into ``out`` (replacing an earlier run's) and return the main files."""
+def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = False) -> dict[str, Path]:
+    """Write every output into ``out`` (replacing an earlier run's; see ``gmmcd_env.output_dir`` for
+    ``force`` and what is refused) and return the main files."""
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    try:
+    with output_dir(out, force) as tmp:
         table = result.table()
         names = list(table.detector)
         table.to_csv(tmp / "leaderboard.csv", index=False)
@@ -233,19 +232,4 @@ def write_outputs(result: LeaderboardResult, out: str | Path) -> dict[str, Path]
             plot_roc(result, name, images[name])
         figures = paper_figure_paths(result, tmp)
         (tmp / "report.html").write_text(html_report(result, table, images, figures, by_kind, by_target))
-        if out.exists():
-            old = out.with_name(f".{out.name}-old")
-            shutil.rmtree(old, ignore_errors=True)
-            out.rename(old)
-            try:
-                tmp.rename(out)
-            except BaseException:
-                old.rename(out)  # put the earlier run back
-                raise
-            shutil.rmtree(old)
-        else:
-            tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return {name: out / name for name in ("leaderboard.csv", "leaderboard.md", "report.html")}
