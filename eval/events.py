@@ -5,7 +5,8 @@ A push's ground-truth interval is where it holds the force above 1.5 N (``in_col
 the interval's onset to the first such sample (0 if the alarm was already on). A false alarm is an
 alarm that rises (or is up at the start of an episode) outside every collision; false alarms per
 minute count them against the collision-free time. Rows of an episode are taken to be contiguous
-and in time order, as datasets store them. Without a ``push_id`` column there are no events.
+and in time order, as datasets store them. A log without a ``push_id`` column (a user's recording)
+has one push per run of consecutive ``in_collision`` samples of an episode.
 """
 
 from __future__ import annotations
@@ -68,15 +69,25 @@ def event_stats(events: pd.DataFrame) -> dict[str, float]:
             "median_delay_ms": float(events.delay_ms.median()) if len(events) and events.detected.any() else np.nan}
 
 
+def labelled_runs(data: pd.DataFrame) -> np.ndarray:
+    """A push id per sample from the labels alone: runs of consecutive ``in_collision`` samples of an
+    episode numbered 0, 1, ... in order, -1 outside them."""
+    truth = data["in_collision"].to_numpy(bool)
+    episode = data["episode"].to_numpy() if "episode" in data else np.zeros(len(data))
+    first = np.r_[True, episode[1:] != episode[:-1]]
+    onset = truth & (first | ~np.r_[False, truth[:-1]])
+    return np.where(truth, np.cumsum(onset) - 1, -1)
+
+
 def events_of(data: pd.DataFrame, alarm: np.ndarray) -> pd.DataFrame:
-    """``push_events``, or no events for data without a ``push_id`` column."""
-    return push_events(data, alarm) if "push_id" in data else pd.DataFrame(columns=["detected", "delay_ms"])
+    """``push_events``, with pushes taken from ``labelled_runs`` in data without a ``push_id`` column."""
+    return push_events(data if "push_id" in data else data.assign(push_id=labelled_runs(data)), alarm)
 
 
 def alarm_summary(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray,
                   events: pd.DataFrame | None = None) -> dict[str, float]:
     """TP and FP rates, event recall, median delay and false alarms per minute of one alarm signal
-    (``events``: its push events if already computed; the event figures are NaN without pushes)."""
+    (``events``: its push events if already computed; the event figures are NaN without collisions)."""
     tp, fp = detection_rates(alarm, data["in_collision"].to_numpy(bool), weight)
     return {"tp_rate": tp, "fp_rate": fp, **event_stats(events_of(data, alarm) if events is None else events),
             "false_alarms_per_min": false_alarms_per_minute(data, alarm, weight)}

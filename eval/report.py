@@ -69,8 +69,11 @@ def too_small(table: pd.DataFrame) -> str:
 
 
 def markdown_table(table: pd.DataFrame, can_rank: bool = True) -> str:
-    """The leaderboard as a Markdown table (rates in %), saying so above it if it is too small to rank."""
-    body = readable(with_ci(table), COLUMNS_SHOWN).to_markdown(index=False, floatfmt=".3g")
+    """The leaderboard as a Markdown table (rates in %; "n/a" where a figure does not apply, such as a
+    spread over a single arm or a delay without detected pushes), saying so above it if it is too small
+    to rank."""
+    shown = readable(with_ci(table), COLUMNS_SHOWN)
+    body = shown.astype(object).where(shown.notna(), None).to_markdown(index=False, floatfmt=".3g", missingval="n/a")
     return body if can_rank else f"{too_small(table)}\n\n{body}"
 
 
@@ -151,7 +154,7 @@ def _wide_image(path: Path) -> str:
 
 def html_report(result: LeaderboardResult, table: pd.DataFrame, images: dict[str, Path], figures: dict[str, Path],
                 by_kind: pd.DataFrame, by_target: pd.DataFrame) -> str:
-    fmt = {"float_format": lambda v: f"{v:.3g}", "index": False, "border": 0}
+    fmt = {"float_format": lambda v: f"{v:.3g}", "index": False, "border": 0, "na_rep": "n/a"}
     statistic, p = result.friedman()
     pairs = result.pairwise
     fp_pairs = pairs[pairs.metric == "fp_at_tp90"].copy()
