@@ -13,7 +13,7 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e ".[dev,rl,minari]"
+	$(BIN)/pip install -q -e ".[dev,rl,minari,ray]"
 	touch $@
 
 leaderboard: setup

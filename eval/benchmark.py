@@ -15,7 +15,10 @@ the pipeline in well under a minute; its table says it is too small to rank.
 Rollouts are cached as Parquet under a key of every resolved argument of the env that made them
 (defaults and version presets filled in, configurations field by field) plus a fingerprint of the
 simulator's source, so adding a detector re-simulates nothing, and changing the simulator or any
-default re-simulates everything it touches.
+default re-simulates everything it touches. Beside each file, a manifest (``<key>.json``, written
+after the data and renamed into place) holds its row count, size and SHA-256: a cached file that does
+not match its manifest (damaged, truncated, or without one) is simulated again, with a
+``CacheWarning``.
 """
 
 from __future__ import annotations
@@ -25,16 +28,18 @@ import json
 import os
 import warnings
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import pyarrow.parquet
 
+from eval.parallel import parallel_map
 from gmmcd_env.dataset import collect, write_parquet
 from gmmcd_env.env import resolved_arguments
 from gmmcd_env.fingerprint import plain, simulator_fingerprint
+from gmmcd_env.output_dir import file_sha256
 from gmmcd_env.registration import ENV_ID, ENV_ID_V0
 
 
@@ -121,30 +126,58 @@ def cache_path(run: Run, cache: Path) -> Path:
     return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.parquet"
 
 
+class CacheWarning(UserWarning):
+    """A cached file was unusable (damaged, incomplete or foreign) and is being computed again."""
+
+
+def manifest_path(path: Path) -> Path:
+    """The manifest beside a cached rollout file."""
+    return path.with_suffix(".json")
+
+
+def rollout_problem(path: Path) -> str | None:
+    """Why the cached rollout file ``path`` cannot be used (None: it matches its manifest)."""
+    try:
+        manifest = json.loads(manifest_path(path).read_text())
+        rows, size, digest = int(manifest["rows"]), int(manifest["bytes"]), manifest["sha256"]
+    except FileNotFoundError:
+        return "has no manifest (an interrupted write?)"
+    except (OSError, ValueError, KeyError, TypeError):
+        return "has an unreadable manifest"
+    if path.stat().st_size != size:
+        return f"has {path.stat().st_size} bytes, its manifest {size}"
+    if file_sha256(path) != digest:
+        return "does not match its manifest's checksum"
+    if pyarrow.parquet.read_metadata(path).num_rows != rows:
+        return f"does not hold its manifest's {rows} rows"
+    return None
+
+
 def _simulate(run: Run, path: Path) -> Path:
+    """Simulate ``run`` into ``path``, then write its manifest (so a file without one is incomplete)."""
     with warnings.catch_warnings():  # a benchmark defined on an older env version makes it on purpose
         warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
         frame = collect(episodes=run.episodes, seed=run.seed, env_id=run.env_id, **run.kwargs())
-    return write_parquet(frame, path)
+    write_parquet(frame, path)
+    manifest, partial = manifest_path(path), path.with_name(f".{path.stem}.{os.getpid()}.json.partial")
+    partial.write_text(json.dumps({"rows": len(frame), "bytes": path.stat().st_size, "sha256": file_sha256(path)}))
+    partial.replace(manifest)
+    return path
 
 
-def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0,
-                    progress: Callable[[int], None] | None = None) -> dict[Run, Path]:
-    """Simulate the runs missing from ``cache`` (in ``jobs`` processes; 0 = one per core)."""
+def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0, progress: Callable[[int], None] | None = None,
+                    backend: str = "local") -> dict[Run, Path]:
+    """Simulate the runs missing from ``cache``, or whose cached file does not match its manifest, on
+    ``jobs`` workers of ``backend`` (see ``eval.parallel``; 0 = one per core)."""
     paths = {run: cache_path(run, cache) for run in runs}
-    missing = [run for run, path in paths.items() if not path.exists()]
-    if missing:
-        workers = min(len(missing), jobs or os.cpu_count() or 1)
-        if workers > 1:
-            with ProcessPoolExecutor(workers) as pool:
-                for _ in pool.map(_simulate, missing, [paths[r] for r in missing]):
-                    if progress:
-                        progress(1)
-        else:
-            for run in missing:
-                _simulate(run, paths[run])
-                if progress:
-                    progress(1)
+    missing = []
+    for run, path in paths.items():
+        if not path.exists():
+            missing.append(run)
+        elif (problem := rollout_problem(path)) is not None:
+            warnings.warn(f"rollout cache: {path} {problem}; simulating it again", CacheWarning, stacklevel=2)
+            missing.append(run)
+    parallel_map(_simulate, [(run, paths[run]) for run in missing], jobs, backend, progress)
     return paths
 
 

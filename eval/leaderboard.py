@@ -19,10 +19,8 @@ import os
 import pickle
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import repeat
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +30,10 @@ from sklearn.base import clone
 
 from eval import stats
 from eval.attribution import false_alarm_joints, observability_scores
-from eval.benchmark import ArmRuns, BenchmarkSpec, Run, ensure_rollouts, load
+from eval.benchmark import ArmRuns, BenchmarkSpec, CacheWarning, Run, ensure_rollouts, load
 from eval.events import alarm_summary, breakdown, event_stats, events_of
 from eval.metrics import TARGET_TP, Roc, roc, sample_durations
+from eval.parallel import parallel_map
 
 LOW_FP = 0.05  # the secondary operating point: TP rate at 5 % FP
 REQUIRED = ("t", "in_collision")
@@ -59,6 +58,11 @@ class Evaluation:
 
     def row(self) -> dict[str, float | str]:
         return {"detector": self.detector, "track": self.track, **self.summary}
+
+
+def spread(values: pd.Series) -> float:
+    """The standard deviation over arms (ddof 0); NaN for a single arm, where there is no spread to show."""
+    return float(values.std(ddof=0)) if len(values) > 1 else np.nan
 
 
 def check_test_data(data: pd.DataFrame) -> None:
@@ -182,10 +186,10 @@ class LeaderboardResult:
             rows.append({
                 "detector": name, "track": g.track.iloc[0],
                 "fp_at_tp90": fp_mean, "fp_at_tp90_ci_low": fp_low, "fp_at_tp90_ci_high": fp_high,
-                "fp_at_tp90_std": g.fp_at_tp90.std(ddof=0),
+                "fp_at_tp90_std": spread(g.fp_at_tp90),
                 "fp_at_tp90_min": g.fp_at_tp90.min(), "fp_at_tp90_max": g.fp_at_tp90.max(),
                 "tp_at_fp5": g.tp_at_fp5.mean(), "tp_at_fp5_ci_low": tp_low, "tp_at_fp5_ci_high": tp_high,
-                "auc": g.auc.mean(), "auc_std": g.auc.std(ddof=0),
+                "auc": g.auc.mean(), "auc_std": spread(g.auc),
                 **event_stats(events), "false_alarms_per_min": g.false_alarms_per_min.mean(),
                 **{f"{k}_fp5": v for k, v in event_stats(quiet).items()},
                 "fp_at_tp90_observable": g.fp_at_tp90_observable.mean(), "observable_share": g.observable_share.mean(),
@@ -274,39 +278,51 @@ def evaluation_key(name: str, detector: object, arm: ArmRuns, paths: dict[Run, P
     return digest.hexdigest()[:24]
 
 
-def _cached_evaluation(name: str, detector: object, arm: ArmRuns, paths: dict[Run, Path], fit: pd.DataFrame,
-                       test: pd.DataFrame, store: Path | None) -> Evaluation:
-    """``evaluate``, through the evaluation cache ``store`` (None: no cache)."""
-    key = evaluation_key(name, detector, arm, paths) if store is not None else None
-    path = store / f"{key}.pkl" if key is not None else None
-    if path is not None and path.exists():
-        try:
-            with path.open("rb") as f:
-                return pickle.load(f)
-        except Exception:  # a damaged or foreign file: evaluate again and replace it
-            warnings.warn(f"evaluation cache: could not read {path.name}; evaluating {name} again", stacklevel=2)
-    result = evaluate(name, detector, fit, test)
-    if path is not None:
-        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-        with partial.open("wb") as f:
-            pickle.dump(result, f, protocol=pickle.HIGHEST_PROTOCOL)
-        partial.replace(path)
-    return result
+def _read_evaluation(path: Path, name: str) -> Evaluation | None:
+    """The cached evaluation of ``name`` at ``path`` (None: not cached). A file that fails its checksum
+    (its first 32 bytes: the SHA-256 of the rest) or holds something else is reported and ignored."""
+    if not path.exists():
+        return None
+    try:
+        data = path.read_bytes()
+        if hashlib.sha256(data[32:]).digest() != data[:32]:
+            raise ValueError("checksum differs")
+        evaluation = pickle.loads(data[32:])
+        if not isinstance(evaluation, Evaluation) or evaluation.detector != name:
+            raise ValueError(f"holds no evaluation of {name}")
+        return evaluation
+    except Exception as err:  # a damaged or foreign file (unpickling raises many kinds): evaluate again
+        warnings.warn(f"evaluation cache: could not read {path.name} ({err}); evaluating {name} again", CacheWarning,
+                      stacklevel=2)
+        return None
 
 
-def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tuple[str, object]],
-                  store: Path | None = None) -> list[Evaluation]:
-    """Every detector on one arm (a unit of work for the process pool), through the evaluation cache."""
+def _write_evaluation(path: Path, evaluation: Evaluation) -> None:
+    """Write ``evaluation`` behind its checksum, so that the file appears whole or not at all."""
+    data = pickle.dumps(evaluation, protocol=pickle.HIGHEST_PROTOCOL)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial.write_bytes(hashlib.sha256(data).digest() + data)
+    partial.replace(path)
+
+
+def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tuple[str, object, Path | None]]
+                  ) -> list[Evaluation]:
+    """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
-    return [_cached_evaluation(name, detector, arm, paths, fit, test, store) for name, detector in detectors]
+    evaluations = []
+    for name, detector, path in detectors:
+        evaluations.append(evaluate(name, detector, fit, test))
+        if path is not None:
+            _write_evaluation(path, evaluations[-1])
+    return evaluations
 
 
 def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]], cache: Path, jobs: int = 0,
-                    progress: bool = True) -> LeaderboardResult:
+                    progress: bool = True, backend: str = "local") -> LeaderboardResult:
     """Simulate (or load from ``cache``) the benchmark's rollouts and evaluate every detector on every arm,
-    arms in parallel over ``jobs`` processes (0 = one per core). Evaluations are cached too (under
-    ``cache/evaluations``), keyed by the detector's name, class, parameters and source code and by the
-    arm's rollouts, so a rerun re-fits only what changed."""
+    arms in parallel on ``jobs`` workers of ``backend`` (see ``eval.parallel``; 0 = one per core).
+    Evaluations are cached too (under ``cache/evaluations``), keyed by the detector's name, class,
+    parameters and source code and by the arm's rollouts, so a rerun re-fits only what changed."""
     from tqdm.auto import tqdm
 
     if len({name for name, _ in detectors}) != len(detectors):
@@ -314,21 +330,23 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
     arms = spec.arms()
     runs = [run for arm in arms for run in (*arm.fit, *arm.test)]
     with tqdm(total=len(runs), desc="rollouts (cached ones are instant)", disable=not progress, leave=False) as bar:
-        paths = ensure_rollouts(runs, cache, jobs, progress=bar.update)
-    workers = min(len(arms), jobs or os.cpu_count() or 1)
+        paths = ensure_rollouts(runs, cache, jobs, progress=bar.update, backend=backend)
     store = Path(cache) / "evaluations"
     store.mkdir(parents=True, exist_ok=True)
-    evaluations = {}
-    with tqdm(total=len(arms), desc=f"arms x {len(detectors)} detectors", disable=not progress, leave=False) as bar:
-        if workers > 1:
-            with ProcessPoolExecutor(workers) as pool:
-                results = pool.map(_evaluate_arm, arms, repeat(paths), repeat(list(detectors)), repeat(store))
-                for arm, arm_evaluations in zip(arms, results):
-                    evaluations.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
-                    bar.update(1)
-        else:
-            for arm in arms:
-                arm_evaluations = _evaluate_arm(arm, paths, detectors, store)
-                evaluations.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
-                bar.update(1)
+    found, todo = {}, []
+    for arm in arms:
+        missing = []
+        for name, detector in detectors:
+            key = evaluation_key(name, detector, arm, paths)
+            path = store / f"{key}.pkl" if key is not None else None
+            if path is not None and (cached := _read_evaluation(path, name)) is not None:
+                found[(name, arm.arm_seed)] = cached
+            else:
+                missing.append((name, detector, path))
+        if missing:
+            todo.append((arm, paths, missing))
+    with tqdm(total=len(todo), desc=f"arms x {len(detectors)} detectors", disable=not progress, leave=False) as bar:
+        for (arm, _, _), arm_evaluations in zip(todo, parallel_map(_evaluate_arm, todo, jobs, backend, bar.update)):
+            found.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
+    evaluations = {(name, arm.arm_seed): found[(name, arm.arm_seed)] for arm in arms for name, _ in detectors}
     return LeaderboardResult(spec.name, spec.describe(), evaluations, tuple(arms), paths)
