@@ -1,6 +1,8 @@
 """The gmmcd command line, called in-process: demo, collect (Parquet and Minari) and figures."""
 
 import importlib.util
+import pathlib
+import re
 
 import numpy as np
 import pandas as pd
@@ -120,3 +122,72 @@ def test_collect_minari(tmp_path, monkeypatch):
     assert residual.shape == (501, 4)
     assert np.array_equal(residual[1:], frame[["r1", "r2", "r3", "r4"]].to_numpy())
     assert np.array_equal(np.asarray(episode.infos["f_ext"])[1:], frame["f_ext"].to_numpy())
+
+
+@pytest.mark.parametrize("where", ["/proc/nope/c.parquet", "a-file/c.parquet"])
+def test_collect_checks_out_before_simulating(tmp_path, monkeypatch, capsys, where):
+    """An --out that cannot be written fails at once, with one line naming it and exit code 2, before
+    any simulation."""
+    (tmp_path / "a-file").write_text("not a directory")
+    monkeypatch.chdir(tmp_path)
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated before checking --out")
+
+    monkeypatch.setattr("gmmcd_env.dataset.frame_of", no_simulation)
+    monkeypatch.setattr("gmmcd_env.dataset.collect", no_simulation)
+    assert collect_cli(where) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("gmmcd collect: error: cannot write in ")
+    assert str(pathlib.Path(where).parent) in err
+
+
+@pytest.mark.parametrize("error, code, message", [
+    (OSError(28, "No space left on device"), 2, "error: [Errno 28] No space left on device"),
+    (MemoryError(), 2, "error: out of memory"),
+    (KeyboardInterrupt(), 130, "interrupted"),
+])
+def test_ordinary_errors_are_one_line(monkeypatch, capsys, error, code, message):
+    """OSError and MemoryError exit with 2, Ctrl-C with 130, each with one line on stderr (no traceback)."""
+    def failing(args):
+        raise error
+
+    monkeypatch.setattr("gmmcd_env.cli.demo", failing)
+    assert main(["demo"]) == code
+    assert capsys.readouterr().err == f"gmmcd demo: {message}\n"
+
+
+def test_help_shows_every_option_with_its_default(capsys):
+    """Every option of collect and leaderboard has help, with its default; --benchmark and --detector list
+    the choices."""
+    helps = {}
+    for command in ("collect", "leaderboard", "evaluate"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        helps[command] = " ".join(capsys.readouterr().out.split())
+    collect_help = helps["collect"]
+    for option, default in [("--episode-seconds", "60.0"), ("--model-error-scale", "1.0"), ("--episodes", "1"),
+                            ("--arm-seed", "0"), ("--trajectory", "test")]:
+        assert re.search(rf"{option} \S+ \w(?:(?! --).)*\(default: {re.escape(default)}\)", collect_help), option
+    assert "--physics-substeps PHYSICS_SUBSTEPS physics steps per 2 ms control step" in collect_help
+    board = helps["leaderboard"]
+    assert "bench-v1, bench-v1-quick, bench-v0" in board and "TR, Nom-f, ID-f, GMM" in board
+    assert "(default: leaderboard)" in board and "(default: 0)" in board and "(default: local)" in board
+    assert "--data FILE the log:" in helps["evaluate"]
+
+
+@pytest.mark.parametrize("jobs", ["-3", "two"])
+def test_negative_jobs_is_refused(tmp_path, capsys, jobs):
+    """`--jobs -3` is a usage error (exit 2) naming --jobs."""
+    with pytest.raises(SystemExit) as exit_:
+        main(["leaderboard", "--jobs", jobs, "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")])
+    assert exit_.value.code == 2 and "--jobs" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_collect_shows_progress(tmp_path, capsys):
+    """`gmmcd collect` draws a progress bar over the simulated steps; --no-progress draws none."""
+    assert collect_cli(tmp_path / "a.parquet") == 0
+    assert re.search(r"\d+/500 \[.*step/s", capsys.readouterr().err)
+    assert collect_cli(tmp_path / "b.parquet", "--no-progress") == 0
+    assert capsys.readouterr().err == ""

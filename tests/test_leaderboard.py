@@ -2,6 +2,7 @@
 
 import inspect
 import math
+import os
 import pathlib
 import re
 import textwrap
@@ -61,20 +62,20 @@ def test_table_one_row_per_detector(result):
     assert set(table.track) == {"paper"}
     for column in ("fp_at_tp90", "auc", "event_recall"):
         assert table[column].between(0.0, 1.0).all(), column
-    assert (table.fp_at_tp90_std >= 0).all()
+    assert table.fp_at_tp90_std.isna().all()  # one arm: no spread over arms
     assert (table.median_delay_ms.dropna() >= 0).all()
     assert table.fp_at_tp90.is_monotonic_increasing
     assert (table.auc > 0.5).all()  # both detectors see the pushes better than chance
 
 
 def test_table_matches_per_arm(result):
-    """With one arm the table's headline equals that arm's ROC figure and the spread is zero."""
+    """With one arm the table's headline equals that arm's ROC figure, and there is no spread (NaN)."""
     table = result.table().set_index("detector")
     for name in ("TR", "GMM"):
         ev = result.evaluations[(name, 0)]
         assert table.loc[name, "fp_at_tp90"] == pytest.approx(ev.roc.fp_at_tp(0.9))
         assert table.loc[name, "auc"] == pytest.approx(ev.roc.auc)
-        assert table.loc[name, "fp_at_tp90_std"] == 0.0
+        assert np.isnan(table.loc[name, "fp_at_tp90_std"]) and np.isnan(table.loc[name, "auc_std"])
         assert ev.summary["tp_rate"] >= 0.9 - 1e-12  # the threshold reaches the target on its arm
 
 
@@ -128,6 +129,60 @@ def test_evaluations_are_cached_by_detector_and_data(result, cache, monkeypatch)
     with pytest.warns(UserWarning, match="evaluating GMM again"):
         run_leaderboard(TINY, [load_detector("GMM")], cache=cache, jobs=1, progress=False)
     assert calls == ["TR", "GMM"]
+
+
+def damage(path, how):
+    """Damage a cached rollout file as a crash, a full disk or a stray copy would."""
+    if how == "truncated":
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif how == "half the rows":
+        frame = pd.read_parquet(path)
+        frame.iloc[: len(frame) // 2].to_parquet(path, index=False)
+    else:
+        eval.benchmark.manifest_path(path).unlink()
+
+
+@pytest.mark.parametrize("how", ["truncated", "half the rows", "no manifest"])
+def test_damaged_rollout_is_detected(cache, result, tmp_path, how):
+    """A cached rollout cut short, replaced by a valid file with fewer rows, or without its manifest does not
+    pass the check; the intact one does."""
+    arm = TINY.arms()[0]
+    for name in (cache_path(arm.fit[0], cache).name, cache_path(arm.fit[0], cache).with_suffix(".json").name):
+        (tmp_path / name).write_bytes((cache / name).read_bytes())
+    path = tmp_path / cache_path(arm.fit[0], cache).name
+    assert eval.benchmark.rollout_problem(path) is None
+    damage(path, how)
+    assert eval.benchmark.rollout_problem(path) is not None
+
+
+def test_damaged_rollout_is_simulated_again(result, cache, tmp_path):
+    """A valid Parquet holding half of a cached run's rows is simulated again, with one warning naming it,
+    and the leaderboard is the one of the intact data (not silently that of half the rows)."""
+    copy = tmp_path / "cache"
+    copy.mkdir()
+    for path in cache.glob("*.*"):
+        (copy / path.name).write_bytes(path.read_bytes())
+    fit_file = cache_path(TINY.arms()[0].fit[0], copy)
+    rows = len(pd.read_parquet(fit_file))
+    damage(fit_file, "half the rows")
+    with pytest.warns(eval.benchmark.CacheWarning) as caught:
+        again = run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=copy, jobs=1, progress=False)
+    assert len(caught) == 1 and fit_file.name in str(caught[0].message)
+    assert len(pd.read_parquet(fit_file)) == rows
+    pd.testing.assert_frame_equal(again.table(), result.table())
+
+
+def test_foreign_evaluation_in_the_cache(result, cache, monkeypatch):
+    """A cache file holding another detector's evaluation (a valid file, checksum and all) is not taken for
+    this detector's: it is evaluated again, with a warning."""
+    store = cache / "evaluations"
+    paths = {r: cache_path(r, cache) for a in TINY.arms() for r in (*a.fit, *a.test)}
+    tr, gmm = (store / f"{eval.leaderboard.evaluation_key(n, d, TINY.arms()[0], paths)}.pkl"
+               for n, d in (load_detector("TR"), load_detector("GMM")))
+    gmm.write_bytes(tr.read_bytes())
+    with pytest.warns(eval.benchmark.CacheWarning, match="holds no evaluation of GMM"):
+        again = run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=cache, jobs=1, progress=False)
+    pd.testing.assert_frame_equal(again.table(), result.table())
 
 
 def test_cache_key(tmp_path, monkeypatch):
@@ -239,15 +294,54 @@ def test_write_outputs(result, tmp_path):
         assert f"<td>{name}</td>" in report
 
 
-def test_write_outputs_replaces_the_directory(result, tmp_path):
-    """Writing again replaces the directory whole: a stray file from before disappears."""
+def test_write_outputs_replaces_only_its_own_files(result, tmp_path):
+    """Writing again replaces the earlier output's files (one it no longer writes disappears) and keeps a
+    file the user put there; the directory has the permissions the umask gives, not mkdtemp's 0700."""
     out = tmp_path / "out"
     write_outputs(result, out)
-    (out / "stray.txt").write_text("old")
-    write_outputs(result, out)
-    assert not (out / "stray.txt").exists()
-    assert (out / "leaderboard.csv").exists()
+    assert (out / "roc_gmm.png").exists()
+    assert out.stat().st_mode & 0o777 == 0o777 & ~current_umask()
+    (out / "notes.txt").write_text("mine")
+    only_tr = eval.leaderboard.LeaderboardResult(result.name, result.description,
+                                                 {k: v for k, v in result.evaluations.items() if k[0] == "TR"},
+                                                 result.arms, result.paths)
+    write_outputs(only_tr, out)
+    assert (out / "notes.txt").read_text() == "mine"
+    assert not (out / "roc_gmm.png").exists() and (out / "roc_tr.png").exists()
+    assert list(pd.read_csv(out / "leaderboard.csv").detector) == ["TR"]
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def current_umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_write_outputs_refuses_a_directory_it_did_not_write(result, tmp_path):
+    """A non-empty directory gmmcd did not write is refused, its files untouched; with force the outputs
+    go in beside them. A file of the user's with an output's name is never overwritten."""
+    out = tmp_path / "thesis"
+    out.mkdir()
+    (out / "thesis.tex").write_text("chapter 1")
+    with pytest.raises(FileExistsError, match="not an output of gmmcd.*thesis.tex.*--force"):
+        write_outputs(result, out)
+    assert snapshot(out) == {pathlib.Path("thesis.tex"): b"chapter 1"}
+    write_outputs(result, out, force=True)
+    assert (out / "thesis.tex").read_text() == "chapter 1" and (out / "leaderboard.csv").exists()
+    (out / "leaderboard.md").write_text("my edits")
+    with pytest.raises(FileExistsError, match="leaderboard.md was not written by gmmcd"):
+        write_outputs(result, out)
+    assert (out / "leaderboard.md").read_text() == "my edits" and (out / "thesis.tex").exists()
+
+
+def test_write_outputs_refuses_a_file(result, tmp_path):
+    """An existing file as the output directory is refused, left as it was, with nothing beside it."""
+    out = tmp_path / "report"
+    out.write_text("keep me")
+    with pytest.raises(NotADirectoryError, match="not a directory"):
+        write_outputs(result, out)
+    assert out.read_text() == "keep me" and [p.name for p in tmp_path.iterdir()] == ["report"]
 
 
 def _fail(*args, **kwargs):
@@ -427,13 +521,14 @@ def test_cli_evaluate_bad_file(tmp_path, capsys):
 
 
 def test_cli_leaderboard_unknown_benchmark(tmp_path, capsys):
-    """`gmmcd leaderboard --benchmark nope` exits 2 naming the benchmark, writing nothing."""
+    """`gmmcd leaderboard --benchmark nope` exits 2 naming the benchmark and the choices, writing nothing."""
     out = tmp_path / "out"
-    assert main(["leaderboard", "--benchmark", "nope", "--out", str(out), "--cache", str(tmp_path / "c"),
-                 "--no-progress"]) == 2
+    with pytest.raises(SystemExit) as exit_:
+        main(["leaderboard", "--benchmark", "nope", "--out", str(out), "--cache", str(tmp_path / "c"), "--no-progress"])
+    assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "'nope'" in err and "bench-v0" in err
-    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
 
 
 def _cli_leaderboard(out, cache, *detectors):
@@ -503,4 +598,103 @@ def test_cli_paper_figures(result, cache, tmp_path, monkeypatch, capsys):
     for name in names:
         assert (out / name).read_bytes()[:8] == PNG_MAGIC
     assert capsys.readouterr().out.count("wrote") == 3
-    assert main(["figures", "--paper", "--benchmark", "nope", "--out", str(out)]) == 2
+    with pytest.raises(SystemExit, match="2"):
+        main(["figures", "--paper", "--benchmark", "nope", "--out", str(out)])
+
+
+@pytest.mark.parametrize("command", ["leaderboard", "evaluate"])
+def test_cli_out_keeps_what_is_there(log, cache, tmp_path, capsys, monkeypatch, command):
+    """`--out d` on a directory holding the user's thesis.tex, or on an existing file, exits 2 with one line
+    before any work, leaving them as they were; `--force` writes beside thesis.tex, keeping it."""
+    monkeypatch.setitem(eval.benchmark.BENCHMARKS, "tiny", TINY)
+    args = {"leaderboard": ["leaderboard", "--benchmark", "tiny", "--cache", str(cache), "--jobs", "1"],
+            "evaluate": ["evaluate", "--data", str(log), "--fit", "episode == 0"]}[command]
+    args += ["--detector", "TR", "--no-progress", "--out"]
+    real = {name: getattr(module, name) for module, name in [(eval.leaderboard, "run_leaderboard"),
+                                                              (eval.leaderboard, "evaluate")]}
+
+    def no_work(*a, **k):
+        raise AssertionError("worked before checking --out")
+
+    monkeypatch.setattr(eval.leaderboard, "run_leaderboard", no_work)
+    monkeypatch.setattr(eval.leaderboard, "evaluate", no_work)
+    thesis = tmp_path / "d"
+    thesis.mkdir()
+    (thesis / "thesis.tex").write_text("chapter 1")
+    (tmp_path / "f").write_text("a file")
+    assert main([*args, str(thesis)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not an output of gmmcd" in err and "--force" in err
+    assert main([*args, str(tmp_path / "f")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "f"] and (tmp_path / "f").read_text() == "a file"
+    assert [p.name for p in thesis.iterdir()] == ["thesis.tex"]
+    for name, function in real.items():
+        monkeypatch.setattr(eval.leaderboard, name, function)
+    assert main([*args, str(thesis), "--force"]) == 0
+    assert (thesis / "thesis.tex").read_text() == "chapter 1" and (thesis / "leaderboard.csv").exists()
+
+
+def user_log(log):
+    """The log as a user's recorder might write it: 6 joints at 100 Hz, labels but no push ids."""
+    frame = pd.read_parquet(log).iloc[::5].drop(columns=["push_id", "push_kind", "push_target"])
+    for j, source in ((5, 1), (6, 2)):
+        for prefix in ("q", "qd", "tau_cmd", "r", "tau_ext"):
+            frame[f"{prefix}{j}"] = frame[f"{prefix}{source}"]
+    return frame.reset_index(drop=True)
+
+
+def test_cli_evaluate_user_log(log, tmp_path, capsys):
+    """On a 6-joint, 100 Hz log without push_id the event figures are computed (one push per run of labelled
+    samples), the spread over arms of a single log is n/a, and no "nan" is printed."""
+    path = tmp_path / "user.csv"
+    user_log(log).to_csv(path, index=False)
+    assert main(["evaluate", "--data", str(path), "--fit", "episode == 0", "--detector", "TR", "--detector", "GMM",
+                 "--no-progress", "--out", str(tmp_path / "out")]) == 0
+    printed = capsys.readouterr().out
+    assert "nan" not in printed.lower()
+    csv = pd.read_csv(tmp_path / "out" / "leaderboard.csv")
+    for column in ("event_recall", "median_delay_ms", "event_recall_fp5"):
+        assert csv[column].notna().all(), column
+    assert csv.fp_at_tp90_std.isna().all()
+
+
+def test_events_from_labelled_runs_match_push_ids(log):
+    """On the simulator's log, whose pushes are apart, the events derived from the labels alone are the
+    pushes' own."""
+    from eval.events import events_of
+
+    data = pd.read_parquet(log)
+    alarm = (data.r2.abs() > 0.5).to_numpy()
+    by_id, by_runs = events_of(data, alarm), events_of(data.drop(columns="push_id"), alarm)
+    assert len(by_id) > 1
+    pd.testing.assert_frame_equal(by_runs[["episode", "onset", "detected", "delay_ms"]],
+                                  by_id[["episode", "onset", "detected", "delay_ms"]])
+
+
+def test_cli_evaluate_empty_csv(tmp_path, capsys):
+    """An empty CSV exits 2 with one line naming the file."""
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    assert main(["evaluate", "--data", str(empty), "--fit", "episode == 0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(empty) in err
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_backend_gives_the_same_leaderboard(result, cache, local_ray, tmp_path):
+    """Ray with two workers, from a cold cache, simulates the same rollouts and gives the same table, to the
+    last bit, as one local process."""
+    ray_cache = tmp_path / "cache"
+    on_ray = run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=ray_cache, jobs=2,
+                             backend="ray", progress=False)
+    for run, path in on_ray.paths.items():
+        pd.testing.assert_frame_equal(pd.read_parquet(path), pd.read_parquet(result.paths[run]), check_exact=True)
+    pd.testing.assert_frame_equal(on_ray.table(), result.table(), check_exact=True)
