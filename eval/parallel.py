@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
 BACKENDS = ("local", "ray")
@@ -78,7 +78,7 @@ def _pool_map(fn: Callable[..., Any], tasks: Sequence[tuple], workers: int,
         futures = [pool.submit(fn, *task) for task in tasks]
         pending = set(futures)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 future.result()  # a task's error, raised here
             if progress:

@@ -80,6 +80,7 @@ def detector_spec(spec: str) -> tuple[str, Any]:
 
 
 def add_detector_argument(parser: argparse.ArgumentParser, default: str = "all registered") -> None:
+    """``--detector`` (repeatable), each checked and loaded while parsing: a list of (name, detector)."""
     action = parser.add_argument(
         "--detector", action="append", type=detector_spec, metavar="NAME|module:Class",
         help=f"a registered detector (%(registered)s) or a 'package.module:Class' path; repeat for several "
@@ -335,11 +336,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_progress_argument(parser: argparse.ArgumentParser) -> None:
+def add_progress_argument(parser: argparse.ArgumentParser) -> None:
+    """``--no-progress``."""
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
-def _add_out_dir_arguments(parser: argparse.ArgumentParser, **out: Any) -> None:
+def add_out_dir_arguments(parser: argparse.ArgumentParser, **out: Any) -> None:
+    """``--out DIR`` (``out``: its keyword arguments, e.g. default and help) and ``--force``, for a command
+    that writes through ``gmmcd_env.output_dir``."""
     parser.add_argument("--out", metavar="DIR", **out)
     parser.add_argument("--force", action="store_true",
                         help="write into --out even if it holds files gmmcd did not write (they are kept)")
@@ -362,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode k uses reset(seed=seed + k)")
     p.add_argument("--out", required=True, metavar="FILE.parquet", help="output Parquet file")
     p.add_argument("--minari", metavar="NAME", help="also record the rollouts as a Minari dataset (extra 'minari')")
-    _add_progress_argument(p)
+    add_progress_argument(p)
     p.set_defaults(func=collect_command)
 
     benchmarks = Registered("eval.benchmark:BENCHMARKS")
@@ -376,14 +380,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"run the benchmark's protocol on this env id instead of its own "
                         f"(e.g. {ENV_ID}: bench-v0 is defined on {ENV_IDS[0]})")
     add_detector_argument(p)
-    _add_out_dir_arguments(p, default="leaderboard", help="output directory (an earlier output there is replaced)")
+    add_out_dir_arguments(p, default="leaderboard", help="output directory (an earlier output there is replaced)")
     p.add_argument("--cache", metavar="DIR", help="rollout cache directory (default: $GMMCD_CACHE or "
                                                   "~/.cache/gmmcd/rollouts)")
     p.add_argument("--jobs", type=whole_number, default=0, help="parallel workers (0: one per core)")
     p.add_argument("--backend", choices=["local", "ray"], default="local",
                    help="where the workers run: local processes, or Ray tasks (extra 'ray'; a local Ray unless "
                         "one is running)")
-    _add_progress_argument(p)
+    add_progress_argument(p)
     p.set_defaults(func=leaderboard_command)
 
     p = sub.add_parser("evaluate", help="score detectors on a recorded log (Parquet or CSV in the dataset layout)",
@@ -394,8 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fit", required=True, metavar="EXPRESSION",
                    help="pandas expression selecting the collision-free fitting rows, e.g. 'episode == 0'")
     add_detector_argument(p)
-    _add_out_dir_arguments(p, help="also write the leaderboard files into this directory")
-    _add_progress_argument(p)
+    add_out_dir_arguments(p, help="also write the leaderboard files into this directory")
+    add_progress_argument(p)
     p.set_defaults(func=evaluate_command)
 
     p = sub.add_parser("figures", help="render the README's figures, or the paper's Figs. 4-6 from a benchmark run",
@@ -408,7 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --paper: one of %(choices)s")
     add_detector_argument(p)
     p.add_argument("--cache", metavar="DIR", help="with --paper: rollout cache directory")
-    _add_progress_argument(p)
+    add_progress_argument(p)
     p.set_defaults(func=figures_command)
     return parser
 
