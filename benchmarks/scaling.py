@@ -1,12 +1,13 @@
 """How the benchmark's wall time scales: with the number of workers on each backend, with the simulated
 seconds and with the number of arms.
 
-Every measurement runs the whole leaderboard (rollouts and evaluations) from a cold cache, a fresh
-temporary directory, so nothing is reused. Three parts:
+Every measurement runs the whole leaderboard (rollouts and evaluations) cold: in a fresh Python
+process (the simulator keeps its optimised excitation trajectories in memory) with a fresh temporary
+cache directory, so nothing is reused; the time to import and, for Ray, to start Ray
+(``ray.init(num_cpus=workers)``) is not counted but shown. Three parts:
 
-1. workers: the benchmark on 1 and 2 workers (``--workers``) of each backend (``--backends``); Ray is
-   started once beforehand (``ray.init(num_cpus=max(workers))``, its start-up timed on its own), and
-   every run's table is compared with the first: they must be identical.
+1. workers: the benchmark on 1 and 2 workers (``--workers``) of each backend (``--backends``); every
+   run's table is compared with the first: they must be identical.
 2. simulated seconds: one arm of the benchmark with its fitting and test durations scaled by each of
    ``--scales``, on one local worker; a least-squares line wall = a + b x simulated seconds.
 3. arms: the first 1, 2, ... ``--arms`` arms at the durations scaled by ``--arms-scale``, on one local
@@ -23,6 +24,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import pickle
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -47,14 +51,32 @@ def scaled(spec: BenchmarkSpec, scale: float, arms: int | None = None) -> Benchm
                    fit_seconds=spec.fit_seconds * scale, test_seconds=spec.test_seconds * scale)
 
 
-def timed(spec: BenchmarkSpec, detectors: list, jobs: int, backend: str) -> tuple[float, pd.DataFrame, float]:
-    """(wall seconds, leaderboard table, 1-minute load average at the start) of one cold run."""
+def timed(spec: BenchmarkSpec, detectors: list[str], jobs: int, backend: str) -> tuple[float, pd.DataFrame, float, float]:
+    """(wall seconds, leaderboard table, 1-minute load average at the start, seconds to start Ray) of one
+    cold run, in a fresh Python process."""
     load = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory(prefix="gmmcd-scaling-") as cache:
+    with tempfile.TemporaryDirectory(prefix="gmmcd-scaling-") as tmp:
+        job = Path(tmp) / "job.pkl"
+        job.write_bytes(pickle.dumps((spec, detectors, jobs, backend)))
+        subprocess.run([sys.executable, __file__, "--child", str(job)], check=True, stdout=subprocess.DEVNULL)
+        wall, table, ray_start = pickle.loads(job.read_bytes())
+    return wall, table, load, ray_start
+
+
+def child(job: Path) -> None:
+    """Run one measurement described in ``job`` and write its result back there."""
+    spec, names, jobs, backend = pickle.loads(job.read_bytes())
+    ray_start = 0.0
+    if backend == "ray":
+        import ray
+
         start = time.perf_counter()
-        result = run_leaderboard(spec, detectors, Path(cache), jobs=jobs, progress=False, backend=backend)
-        wall = time.perf_counter() - start
-    return wall, result.table(), load
+        ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        ray_start = time.perf_counter() - start
+    start = time.perf_counter()
+    result = run_leaderboard(spec, [load_detector(n) for n in names], job.parent / "cache", jobs=jobs, progress=False,
+                             backend=backend)
+    job.write_bytes(pickle.dumps((time.perf_counter() - start, result.table(), ray_start)))
 
 
 def line(x: list[float], y: list[float]) -> tuple[float, float]:
@@ -75,26 +97,24 @@ def main() -> None:
     parser.add_argument("--arms", type=int, default=3, help="part 3 runs the first 1..ARMS arms")
     parser.add_argument("--arms-scale", type=float, default=0.5, help="duration scale of part 3")
     parser.add_argument("--detector", action="append", help="detectors to evaluate (default: TR and GMM)")
+    parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # one measurement, in a fresh process
     args = parser.parse_args()
+    if args.child:
+        return child(args.child)
     spec = BENCHMARKS[args.benchmark]
-    detectors = [load_detector(d) for d in (args.detector or ["TR", "GMM"])]
-    print(f"{spec.describe()}; detectors {[n for n, _ in detectors]}; {os.cpu_count()} cores\n")
+    detectors = args.detector or ["TR", "GMM"]
+    print(f"{spec.describe()}; detectors {detectors}; {os.cpu_count()} cores\n")
 
     print(f"1. workers ({simulated_seconds(spec):.0f} simulated seconds)")
-    if "ray" in args.backends:
-        import ray
-
-        start = time.perf_counter()
-        ray.init(num_cpus=max(args.workers), include_dashboard=False, log_to_driver=False)
-        print(f"   ray.init: {time.perf_counter() - start:.1f} s")
     reference, rows = None, []
     for backend in args.backends:
         for jobs in args.workers:
-            wall, table, load = timed(spec, detectors, jobs, backend)
+            wall, table, load, ray_start = timed(spec, detectors, jobs, backend)
             same = reference is None or table.equals(reference)
             reference = table if reference is None else reference
-            rows.append({"backend": backend, "workers": jobs, "wall_s": wall, "load_1min": load, "same_table": same})
-            print(f"   {backend:5s} x {jobs}: {wall:7.1f} s  (load {load:.2f}; table identical to the first: {same})")
+            rows.append({"backend": backend, "workers": jobs, "wall_s": wall})
+            print(f"   {backend:5s} x {jobs}: {wall:7.1f} s  (load {load:.2f}; table identical to the first: {same}"
+                  + (f"; ray.init {ray_start:.1f} s, not counted" if backend == "ray" else "") + ")")
     base = {r["backend"]: r["wall_s"] for r in rows if r["workers"] == min(args.workers)}
     for r in rows:
         print(f"   speed-up of {r['backend']} x {r['workers']} over {r['backend']} x {min(args.workers)}: "
@@ -104,7 +124,7 @@ def main() -> None:
     xs, ys = [], []
     for scale in args.scales:
         part = scaled(spec, scale, arms=1)
-        wall, _, load = timed(part, detectors, 1, "local")
+        wall, _, load, _ = timed(part, detectors, 1, "local")
         xs.append(simulated_seconds(part))
         ys.append(wall)
         print(f"   {xs[-1]:6.0f} simulated s: {wall:7.1f} s  (load {load:.2f})")
@@ -114,7 +134,7 @@ def main() -> None:
     print(f"\n3. arms (durations x {args.arms_scale:g}, local x 1)")
     xs, ys = [], []
     for arms in range(1, args.arms + 1):
-        wall, _, load = timed(scaled(spec, args.arms_scale, arms=arms), detectors, 1, "local")
+        wall, _, load, _ = timed(scaled(spec, args.arms_scale, arms=arms), detectors, 1, "local")
         xs.append(arms)
         ys.append(wall)
         print(f"   {arms} arm(s): {wall:7.1f} s  (load {load:.2f})")
