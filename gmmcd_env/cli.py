@@ -431,19 +431,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # the detector and benchmark registries are imported while parsing
         print("gmmcd: interrupted", file=sys.stderr)
         return 130
-    with warnings.catch_warnings():
-        warnings.formatwarning = _one_line(args.command)
-        try:
-            return args.func(args)
-        except KeyboardInterrupt:
-            print(f"gmmcd {args.command}: interrupted", file=sys.stderr)
-            return 130
-        except (ValueError, ImportError, OSError) as err:
-            print(f"gmmcd {args.command}: error: {err}", file=sys.stderr)
-            return 2
-        except MemoryError as err:
-            print(f"gmmcd {args.command}: error: out of memory{f' ({err})' if str(err) else ''}", file=sys.stderr)
-            return 2
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _one_line(args.command)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print(f"gmmcd {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, ImportError, OSError) as err:
+        print(f"gmmcd {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except MemoryError as err:
+        print(f"gmmcd {args.command}: error: out of memory{f' ({err})' if str(err) else ''}", file=sys.stderr)
+        return 2
+    finally:
+        warnings.formatwarning = formatwarning  # (catch_warnings does not restore it)
 
 
 if __name__ == "__main__":  # pragma: no cover

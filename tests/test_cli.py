@@ -3,6 +3,7 @@
 import importlib.util
 import pathlib
 import re
+import sys
 
 import numpy as np
 import pandas as pd
@@ -191,3 +192,22 @@ def test_collect_shows_progress(tmp_path, capsys):
     assert re.search(r"\d+/500 \[.*step/s", capsys.readouterr().err)
     assert collect_cli(tmp_path / "b.parquet", "--no-progress") == 0
     assert capsys.readouterr().err == ""
+
+
+def test_warnings_are_one_line_only_inside_the_command(monkeypatch, capsys):
+    """A warning during a command prints as one line; after it, warnings look as before."""
+    import warnings
+
+    def warning(args):
+        warnings.warn("cache file damaged", UserWarning, stacklevel=1)
+        return 0
+
+    before = warnings.formatwarning
+    monkeypatch.setattr("gmmcd_env.cli.demo", warning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        # print through formatwarning, as Python does outside pytest
+        warnings.showwarning = lambda m, c, f, n, file=None, line=None: sys.stderr.write(warnings.formatwarning(m, c, f, n))
+        assert main(["demo"]) == 0
+    assert capsys.readouterr().err == "gmmcd demo: warning: cache file damaged\n"
+    assert warnings.formatwarning is before
