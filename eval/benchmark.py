@@ -34,7 +34,6 @@ from typing import Any
 
 import pandas as pd
 import pyarrow.parquet
-from threadpoolctl import threadpool_limits
 
 from eval.parallel import parallel_map
 from gmmcd_env.dataset import collect, write_parquet
@@ -110,7 +109,6 @@ BENCHMARKS = {
                                     test_episodes=1, test_seconds=60.0, env_id=ENV_ID_V0),
 }
 DEFAULT_BENCHMARK = "bench-v1"
-BLAS_THREADS = 1  # every rollout is simulated with BLAS on this many threads (see _simulate)
 
 
 def default_cache() -> Path:
@@ -124,7 +122,7 @@ def cache_path(run: Run, cache: Path) -> Path:
     """Where ``run``'s rollouts are cached: keyed on what determines them, not on how the kwargs were spelled."""
     key = json.dumps({"episodes": run.episodes, "seed": run.seed, "env_id": run.env_id,
                       "arguments": plain(resolved_arguments(run.env_id, **run.kwargs())),
-                      "simulator": simulator_fingerprint(), "blas_threads": BLAS_THREADS}, sort_keys=True, default=repr)
+                      "simulator": simulator_fingerprint()}, sort_keys=True, default=repr)
     return cache / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.parquet"
 
 
@@ -156,12 +154,8 @@ def rollout_problem(path: Path) -> str | None:
 
 
 def _simulate(run: Run, path: Path) -> Path:
-    """Simulate ``run`` into ``path``, then write its manifest (so a file without one is incomplete).
-    BLAS runs on one thread (``BLAS_THREADS``): the excitation trajectory's optimisation gives other
-    coefficients on another number of threads, which would make the rollouts depend on the machine,
-    the backend and the number of workers."""
-    with warnings.catch_warnings(), threadpool_limits(BLAS_THREADS, user_api="blas"):
-        # a benchmark defined on an older env version makes it on purpose
+    """Simulate ``run`` into ``path``, then write its manifest (so a file without one is incomplete)."""
+    with warnings.catch_warnings():  # a benchmark defined on an older env version makes it on purpose
         warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
         frame = collect(episodes=run.episodes, seed=run.seed, env_id=run.env_id, **run.kwargs())
     write_parquet(frame, path)

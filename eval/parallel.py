@@ -7,7 +7,10 @@ elsewhere a watchdog thread) and ignore Ctrl-C: on an interrupt or an error the 
 has not started, terminates the workers and re-raises at once, without waiting for running tasks.
 ``backend="ray"`` runs the tasks as Ray tasks, at most ``jobs`` at a time; it starts a local Ray
 (``ray.init(num_cpus=jobs)``) unless Ray is already initialised, e.g. connected to a cluster, whose
-workers must then see the same cache directory.
+workers must then see the same cache directory. Ray starts its workers with one BLAS thread; they
+run each task with the caller's number instead, as pool workers (forked) and the caller itself do:
+the simulator's excitation trajectories (a least-squares optimisation) come out differently on
+another number of BLAS threads.
 """
 
 from __future__ import annotations
@@ -45,6 +48,21 @@ def _die_with(parent: int) -> None:
         threading.Thread(target=watch, daemon=True).start()
 
 
+def _blas_threads() -> int | None:
+    """The number of threads this process's BLAS runs on (None: no BLAS found)."""
+    from threadpoolctl import threadpool_info
+
+    return max((pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"), default=None)
+
+
+def _with_blas_threads(threads: int | None, fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` with BLAS on ``threads`` threads (a Ray task)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(threads, user_api="blas"):
+        return fn(*args)
+
+
 def _ray_map(fn: Callable[..., Any], tasks: Sequence[tuple], jobs: int, workers: int,
              progress: Callable[[int], None] | None) -> list[Any]:
     try:
@@ -53,17 +71,17 @@ def _ray_map(fn: Callable[..., Any], tasks: Sequence[tuple], jobs: int, workers:
         raise ImportError("backend 'ray' needs Ray: pip install 'gmmcd[ray]'") from err
     if not ray.is_initialized():
         ray.init(num_cpus=jobs or None, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(fn)
+    remote, threads = ray.remote(_with_blas_threads), _blas_threads()
     results: list[Any] = [None] * len(tasks)
     queue = iter(enumerate(tasks))
-    pending = {remote.remote(*task): i for i, task in itertools.islice(queue, workers)}
+    pending = {remote.remote(threads, fn, *task): i for i, task in itertools.islice(queue, workers)}
     try:
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             results[pending.pop(done[0])] = ray.get(done[0])
             if progress:
                 progress(1)
-            pending.update({remote.remote(*task): i for i, task in itertools.islice(queue, 1)})
+            pending.update({remote.remote(threads, fn, *task): i for i, task in itertools.islice(queue, 1)})
     except BaseException:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -22,7 +22,6 @@ from gmmcd_env import ENV_ID, ENV_ID_V0, DriveConfig, Fidelity, LowCostArmEnv, P
 from gmmcd_env.cli import main
 from gmmcd_env.dataset import collect
 from gmmcd_env.env import resolved_arguments
-from gmmcd_env.trajectories import excitation_trajectory
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TINY = BenchmarkSpec("tiny", arm_seeds=(0,), fit_excitation_seeds=(0,), fit_seconds=10.0, test_episodes=1,
@@ -36,9 +35,6 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def result(cache):
-    # Excitation trajectories an earlier test made (without the benchmark's one BLAS thread) are kept in
-    # memory and would be reused here; their optimisation depends on the BLAS thread count.
-    excitation_trajectory.cache_clear()
     return run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=cache, jobs=1, progress=False)
 
 
