@@ -71,7 +71,7 @@ def child(job: Path) -> None:
         import ray
 
         start = time.perf_counter()
-        ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, _system_config={"worker_niceness": 0})
         ray_start = time.perf_counter() - start
     start = time.perf_counter()
     result = run_leaderboard(spec, [load_detector(n) for n in names], job.parent / "cache", jobs=jobs, progress=False,

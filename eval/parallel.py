@@ -6,11 +6,11 @@ single worker) whose workers die with the process that started them (Linux: ``PR
 elsewhere a watchdog thread) and ignore Ctrl-C: on an interrupt or an error the caller cancels what
 has not started, terminates the workers and re-raises at once, without waiting for running tasks.
 ``backend="ray"`` runs the tasks as Ray tasks, at most ``jobs`` at a time; it starts a local Ray
-(``ray.init(num_cpus=jobs)``) unless Ray is already initialised, e.g. connected to a cluster, whose
-workers must then see the same cache directory. Ray starts its workers with one BLAS thread; they
-run each task with the caller's number instead, as pool workers (forked) and the caller itself do:
-the simulator's excitation trajectories (a least-squares optimisation) come out differently on
-another number of BLAS threads.
+(``ray.init(num_cpus=jobs)``, its workers at normal priority) unless Ray is already initialised,
+e.g. connected to a cluster, whose workers must then see the same cache directory. Ray starts its
+workers with one BLAS thread; they run each task with the caller's number instead, as pool workers
+(forked) and the caller itself do: the simulator's excitation trajectories (a least-squares
+optimisation) come out differently on another number of BLAS threads.
 """
 
 from __future__ import annotations
@@ -69,8 +69,9 @@ def _ray_map(fn: Callable[..., Any], tasks: Sequence[tuple], jobs: int, workers:
         import ray
     except ImportError as err:
         raise ImportError("backend 'ray' needs Ray: pip install 'gmmcd[ray]'") from err
-    if not ray.is_initialized():
-        ray.init(num_cpus=jobs or None, include_dashboard=False, log_to_driver=False)
+    if not ray.is_initialized():  # Ray nices its workers (15); run them at the caller's priority, as the pool's
+        ray.init(num_cpus=jobs or None, include_dashboard=False, log_to_driver=False,
+                 _system_config={"worker_niceness": 0})
     remote, threads = ray.remote(_with_blas_threads), _blas_threads()
     results: list[Any] = [None] * len(tasks)
     queue = iter(enumerate(tasks))

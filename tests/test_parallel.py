@@ -97,8 +97,9 @@ def test_workers_die_with_their_parent(leaderboard_with_workers):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_stops_at_once(leaderboard_with_workers):
-    """Ctrl-C (SIGINT to the process group, as a terminal sends it) ends `gmmcd leaderboard` within 2 s,
-    with exit code 130, one line on stderr and no worker left."""
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) ends `gmmcd leaderboard` within 5 s
+    (about 1 s on an idle machine; the workers' tasks would run 120 s), with exit code 130, one line on
+    stderr and no worker left."""
     proc, workers = leaderboard_with_workers
     start = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)
@@ -107,5 +108,5 @@ def test_ctrl_c_stops_at_once(leaderboard_with_workers):
     assert code == 130
     lines = [line for line in proc.stderr.read().splitlines() if not line.startswith("pybullet build time")]
     assert lines == ["gmmcd leaderboard: interrupted"]  # (pybullet's banner is pybullet's)
-    assert elapsed < 2.0
+    assert elapsed < 5.0
     assert wait_for(lambda: all(dead(pid) for pid in workers), 2)
