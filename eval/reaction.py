@@ -9,10 +9,8 @@ episodes with a stratified-bootstrap CI, per scenario.
 
 from __future__ import annotations
 
-import os
 import warnings
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from eval.parallel import parallel_map
 from eval.stats import CONFIDENCE, mean_ci
 from gmmcd_env.contacts import SCENARIOS
 from gmmcd_env.reaction_policies import BASELINES
@@ -109,21 +108,8 @@ def evaluate_policies(policies: list[PolicySpec], protocol: ReactionProtocol, jo
         raise ValueError("policies: need at least one")
     # Fit the trigger once, here, rather than in every worker at once.
     gym.make(protocol.env_id, task="react", reaction=protocol.scenarios[0], **protocol.env).close()
-    tasks = [(scenario, spec) for scenario in protocol.scenarios for spec in policies]
-    workers = min(len(tasks), jobs or os.cpu_count() or 1)
-    results = []
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            futures = [pool.submit(_evaluate_one, protocol, scenario, spec) for scenario, spec in tasks]
-            for future in futures:
-                results.append(future.result())
-                if progress:
-                    progress(1)
-    else:
-        for scenario, spec in tasks:
-            results.append(_evaluate_one(protocol, scenario, spec))
-            if progress:
-                progress(1)
+    tasks = [(protocol, scenario, spec) for scenario in protocol.scenarios for spec in policies]
+    results = parallel_map(_evaluate_one, tasks, jobs=jobs, progress=progress)  # workers die with the parent
     frame = pd.concat([r for r, _ in results], ignore_index=True)
     traces = {}
     for _, trace in results:  # one line per policy name (pooled agents: their first training seed)

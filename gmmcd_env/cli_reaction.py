@@ -28,17 +28,31 @@ def add_reaction_env_arguments(p: argparse.ArgumentParser) -> None:
 
 def train_reaction_command(args: argparse.Namespace) -> int:
     from eval.reaction_training import TrainingConfig, train
+    from gmmcd_env.output_dir import check_output_dir, output_dir
 
     config = TrainingConfig(args.algo, args.timesteps, args.seed, args.scenario, args.env, _env_arguments(args))
-    out = Path(args.out)
+    check_output_dir(args.out, args.force)  # before the training, not after
     start = time.perf_counter()
-    path = train(config, out, progress=not args.no_progress)
+    with output_dir(args.out, args.force) as tmp:
+        train(config, tmp, progress=not args.no_progress)
     print(f"trained {args.algo.upper()} on {args.scenario} for {args.timesteps} steps in "
-          f"{time.perf_counter() - start:.0f} s; wrote {path} and {out / 'config.json'}")
+          f"{time.perf_counter() - start:.0f} s; wrote {Path(args.out) / 'model.zip'} and its config.json")
     return 0
 
 
 def evaluate_reaction_command(args: argparse.Namespace) -> int:
+    from gmmcd_env.output_dir import check_output_dir, output_dir
+
+    check_output_dir(args.out, args.force)  # before the work, not after
+    agents = [_agent_spec(text) for text in args.agent or []]
+    with output_dir(args.out, args.force) as out:
+        files = _evaluate_reaction(args, out, agents)
+    print(f"wrote {', '.join(str(Path(args.out) / f.relative_to(out)) for f in files)}")
+    return 0
+
+
+def _evaluate_reaction(args: argparse.Namespace, out: Path, agents: list) -> list[Path]:
+    """The work of evaluate-reaction, written into ``out``; returns the files it wrote."""
     import pandas as pd
     from tqdm import tqdm
 
@@ -56,9 +70,6 @@ def evaluate_reaction_command(args: argparse.Namespace) -> int:
     from eval.reaction_training import TrainingConfig, train
     from gmmcd_env.reaction_policies import BASELINES
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    agents = [_agent_spec(text) for text in args.agent or []]
     notes = []
     if args.quick:
         config = TrainingConfig("ppo", QUICK_TIMESTEPS, 0, QUICK_SCENARIO, args.env, _env_arguments(args))
@@ -66,7 +77,7 @@ def evaluate_reaction_command(args: argparse.Namespace) -> int:
         train(config, out / "agent-ppo-quick", progress=not args.no_progress)
         notes.append(f"--quick: PPO trained for {QUICK_TIMESTEPS} steps on {QUICK_SCENARIO} "
                      f"({time.perf_counter() - start:.0f} s), a pipeline check, not a trained agent.")
-        agents.append(PolicySpec("ppo-quick", str(out / "agent-ppo-quick")))
+        agents = [*agents, PolicySpec("ppo-quick", str(out / "agent-ppo-quick"))]
     episodes = QUICK_EPISODES if args.quick and args.episodes is None else (args.episodes or 30)
     protocol = ReactionProtocol(tuple(args.scenario or SCENARIOS), tuple(range(args.first_seed, args.first_seed + episodes)),
                                 args.env, _env_arguments(args))
@@ -90,8 +101,7 @@ def evaluate_reaction_command(args: argparse.Namespace) -> int:
     if not traces.empty:
         files.append(plot_traces(traces, out / "force_over_time.png"))
     print(summary)
-    print(f"wrote {', '.join(str(f) for f in files)}")
-    return 0
+    return files
 
 
 def _agent_spec(text: str):
@@ -108,29 +118,30 @@ def _agent_spec(text: str):
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the reaction commands to ``gmmcd``'s subcommands."""
     from eval.reaction_training import ALGORITHMS
+    from gmmcd_env.cli import HelpFormatter, add_out_dir_arguments, add_progress_argument, whole_number
 
     p = sub.add_parser("train-reaction", help="train a stable-baselines3 agent on the react task (extra 'rl')",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       formatter_class=HelpFormatter)
     p.add_argument("--algo", choices=ALGORITHMS, default="ppo", help="stable-baselines3 algorithm")
-    p.add_argument("--timesteps", type=int, default=50_000, help="agent steps of training")
+    p.add_argument("--timesteps", type=int, default=50_000, help="agent steps of training (at least 1)")
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--scenario", choices=SCENARIOS, default="hand", help="contact scenario to train on")
     add_reaction_env_arguments(p)
-    p.add_argument("--out", required=True, help="directory for model.zip and config.json")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_out_dir_arguments(p, required=True, help="directory for model.zip, normalization.npz and config.json")
+    add_progress_argument(p)
     p.set_defaults(func=train_reaction_command)
 
     p = sub.add_parser("evaluate-reaction", help="compare the reaction baselines and saved agents on fixed seeds",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       formatter_class=HelpFormatter)
     p.add_argument("--agent", action="append", metavar="[NAME=]DIR",
                    help="a directory written by train-reaction; repeat for several")
     p.add_argument("--scenario", action="append", choices=SCENARIOS, help="repeat for several (default: all)")
-    p.add_argument("--episodes", type=int, help=f"seeds per scenario (default 30; {QUICK_EPISODES} with --quick)")
+    p.add_argument("--episodes", type=whole_number, help=f"seeds per scenario (default 30; {QUICK_EPISODES} with --quick)")
     p.add_argument("--first-seed", type=int, default=1000, help="episode seeds run from here")
     add_reaction_env_arguments(p)
     p.add_argument("--quick", action="store_true",
                    help=f"also train a {QUICK_TIMESTEPS}-step PPO agent on {QUICK_SCENARIO}, and use fewer seeds")
-    p.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--jobs", type=whole_number, default=0, help="worker processes (0: one per core)")
+    add_out_dir_arguments(p, required=True, help="output directory")
+    add_progress_argument(p)
     p.set_defaults(func=evaluate_reaction_command)
