@@ -36,7 +36,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from gmmcd_env.arm import LINK_RADII, LINK_SEGMENTS
-from gmmcd_env.pushes import HAND, SKIN_FRICTION, UPPER_ARM, BodyRegion, pressing_direction, surface_point
+from gmmcd_env.pushes import (
+    HAND,
+    SKIN_FRICTION,
+    TARGETS,
+    UPPER_ARM,
+    BodyRegion,
+    pressing_direction,
+    surface_point,
+)
 
 SCENARIOS = ("obstacle", "hand", "clamp")
 
@@ -202,7 +210,7 @@ def draw_contact(rng: np.random.Generator, scenario: str, config: ScenarioConfig
     link = int(rng.choice(CONTACT_LINKS, p=link_weights()))
     if scenario == "hand":
         onset = rng.uniform(*config.onset)
-        _, point, outward = surface_point(rng, ("link1", "link2", "link3", "link4")[link])
+        _, point, outward = surface_point(rng, TARGETS[link])
         inward_force_link = pressing_direction(rng, outward, math.degrees(math.atan(SKIN_FRICTION)))
         position, _, rotation = motion(onset, link, point)
         normal = rotation @ inward_force_link

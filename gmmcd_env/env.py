@@ -308,14 +308,17 @@ class LowCostArmEnv(gym.Env):
         self.reference, self.reference_start, self._reference_stop = ref, start, start + len(ref)
         self.controller.prepare(ref.q, ref.qd, ref.qdd, start)
 
-    def step(self, action):
+    def _check_can_step(self) -> None:
+        """Gymnasium's errors for a step on a closed env, before the first reset, or after the truncation."""
         if self._closed:
             raise gym.error.ClosedEnvironmentError("step() on a closed env: make a new one (gymnasium.make(env.spec))")
         if self.reference is None:
             raise RuntimeError("step() called before reset()")
         if self._truncated:
-            raise gym.error.ResetNeeded(f"step() after the episode was truncated at {self.episode_seconds} s: "
-                                        "call reset() first")
+            raise gym.error.ResetNeeded("step() after the episode was truncated: call reset() first")
+
+    def step(self, action):
+        self._check_can_step()
         alarm = self._check_action(action)
         k = self._k
         self._control_step(k, k * CONTROL_DT)

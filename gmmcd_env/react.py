@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -212,12 +211,7 @@ class ReactionEnv(LowCostArmEnv):
         return position, jac @ self.reference.qd[k], rotation
 
     def step(self, action):
-        if self._closed:
-            raise gym.error.ClosedEnvironmentError("step() on a closed env: make a new one (gymnasium.make(env.spec))")
-        if self.contact is None:
-            raise RuntimeError("step() called before reset()")
-        if self._truncated:
-            raise gym.error.ResetNeeded("step() after the reaction window ended: call reset() first")
+        self._check_can_step()
         a = np.asarray(action, dtype=float)
         if a.shape != (N_JOINTS,) or not np.isfinite(a).all():
             raise ValueError(f"action: expected {N_JOINTS} finite torque offsets in [-1, 1], got {action!r}")
