@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from gmmcd_env.core.constants import N_JOINTS
 
@@ -64,4 +65,9 @@ class ComputedTorqueController:
     def torque(self, k: int, q: np.ndarray, qd: np.ndarray, mass: np.ndarray, coriolis: np.ndarray,
                gravity: np.ndarray) -> np.ndarray:
         """Torque command at reference sample ``k`` for the measured state, given M, C, g there."""
-        return mass @ (self._feedforward[k - self._start] - self._kd * qd - self._kp * q) + coriolis @ qd + gravity
+        return _law(self._feedforward[k - self._start], self._kd, self._kp, q, qd, mass, coriolis, gravity)
+
+
+@njit(cache=True)
+def _law(feedforward, kd, kp, q, qd, mass, coriolis, gravity):  # pragma: no cover - compiled: it runs at 500 Hz
+    return np.dot(mass, feedforward - kd * qd - kp * q) + np.dot(coriolis, qd) + gravity

@@ -1,4 +1,4 @@
-"""Generalized momentum observer, Eq. (7)-(9) of the paper (pure numpy).
+"""Generalized momentum observer, Eq. (7)-(9) of the paper (its update compiled: it runs at 500 Hz).
 
 With p = M(q) qd and beta = g(q) - C(q, qd)^T qd, the residual obeys dr/dt = K_O (tau_int +
 tau_ext - r): it follows the total disturbance torque with a first-order lag of 1/K_O (20 ms at
@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 DEFAULT_GAIN = 50.0  # 1/s per joint
 
@@ -52,17 +53,26 @@ class MomentumObserver:
     def update(self, tau_m: np.ndarray, mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray, q: np.ndarray,
                qd: np.ndarray) -> np.ndarray:
         """Residual at a new sample (q, qd) where the model gives M, C, g; ``tau_m`` acted since the last."""
-        drive = tau_m - self._beta + self.residual
-        if self.internal_torque is not None:
-            drive = drive + self.internal_torque(self._q, self._qd)
-        self.integral += drive * self.dt
-        p, self._beta = momentum_and_beta(mass, coriolis, gravity, qd)
-        self.residual = self.gain * (p - self.integral)
+        internal = self.internal_torque(self._q, self._qd) if self.internal_torque is not None else None
+        self.residual, self._beta = _update(tau_m, self._beta, self.residual, internal, self.integral, self.dt, self.gain,
+                                            mass, coriolis, gravity, qd)
         self._q, self._qd = q, qd
         return self.residual
 
 
+@njit(cache=True)
 def momentum_and_beta(mass: np.ndarray, coriolis: np.ndarray, gravity: np.ndarray,
-                      qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                      qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """p = M qd and beta = g - C^T qd (Eq. 5 with Mdot = C + C^T)."""
-    return mass @ qd, gravity - coriolis.T @ qd
+    return np.dot(mass, qd), gravity - np.dot(coriolis.T, qd)
+
+
+@njit(cache=True)
+def _update(tau_m, beta, residual, internal, integral, dt, gain, mass, coriolis, gravity, qd):  # pragma: no cover
+    """Eq. (9)'s step (compiled): advances ``integral`` in place; returns the new residual and beta."""
+    drive = tau_m - beta + residual
+    if internal is not None:
+        drive = drive + internal
+    integral += drive * dt
+    p, beta = momentum_and_beta(mass, coriolis, gravity, qd)
+    return gain * (p - integral), beta

@@ -22,8 +22,16 @@ def record(env: gym.Env, seed: int, options: dict[str, Any] | None = None) -> di
         raise ValueError("record: the env's episodes are never truncated (episode_seconds=None); "
                          "record a bounded episode, or step the env yourself")
     env.reset(seed=seed, options=options)
-    infos = [env.step(0)[4] for _ in range(steps)]
-    return {key: np.array([info[key] for info in infos]) for key in infos[0]}
+    first = env.step(0)[4]
+    run = {key: np.empty((steps, *np.shape(value)), dtype=np.asarray(value).dtype) for key, value in first.items()}
+    rows = [(run[key], key) for key in first]  # filled in place: stacking a list of dicts cost a fifth of collect
+    for column, key in rows:
+        column[0] = first[key]
+    for k in range(1, steps):
+        info = env.step(0)[4]
+        for column, key in rows:
+            column[k] = info[key]
+    return run
 
 
 def rollout(env: gym.Env, seed: int, episode: int = 0) -> pd.DataFrame:
@@ -55,7 +63,9 @@ def collect(episodes: int = 1, seed: int = 0, env_id: str = ENV_ID, **env_kwargs
     episodes, seed = check_int("episodes", episodes, minimum=1), check_int("seed", seed)
     env = gym.make(env_id, **env_kwargs)
     try:
-        return frame_of(env, episodes, seed, env_kwargs)
+        # collect owns the env and steps it in order, so gym.make's checking wrappers (a fifth of a
+        # step's time, benchmarks/profile.md) have nothing to catch: step the env itself
+        return frame_of(env.unwrapped, episodes, seed, env_kwargs)
     finally:
         env.close()
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from gmmcd_env.sim.arm import MAX_TORQUE
 from gmmcd_env.sim.as_built import DATASHEET_TORQUE_CONSTANT
@@ -34,18 +35,31 @@ class ActuatorConfig:
         return 1.0 / (2.0 * math.pi * self.bandwidth_hz)
 
 
+@njit(cache=True)
+def _step(tau_cmd, current, torque_constant, decay, average, limit, inv_kt):  # pragma: no cover - compiled
+    """The joint torque averaged over one held step; advances ``current`` in place."""
+    n = tau_cmd.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        target = min(max(tau_cmd[i], -limit), limit) * inv_kt
+        i0 = current[i]
+        out[i] = (target + (i0 - target) * average) * torque_constant[i]
+        current[i] = target + (i0 - target) * decay
+    return out
+
+
 class Actuators:
     """All joints' actuators, stepped once per held command of length ``dt``.
 
     The current loop is integrated exactly; ``step`` returns the torque averaged over the step,
-    which gives the joint the same impulse as the exponential current would. Plain floats: for
-    four joints they are several times faster than numpy, and this runs every control step.
+    which gives the joint the same impulse as the exponential current would. The step is compiled: it
+    runs every control step.
     """
 
     def __init__(self, torque_constant: np.ndarray, dt: float, config: ActuatorConfig = ActuatorConfig()):
         self.config = config
-        self.torque_constant = [float(k) for k in torque_constant]
-        self.current = [0.0] * len(self.torque_constant)
+        self.torque_constant = np.array(torque_constant, dtype=float)
+        self.current = np.zeros(len(self.torque_constant))
         if config.current_loop:
             a = dt / config.time_constant
             self._decay, self._average = math.exp(-a), (1.0 - math.exp(-a)) / a
@@ -54,26 +68,19 @@ class Actuators:
         self._limit = config.max_torque if config.saturation else math.inf
         self._inv_kt = 1.0 / config.datasheet_torque_constant
 
-    def current_command(self, tau_cmd: list[float]) -> list[float]:
+    def current_command(self, tau_cmd) -> np.ndarray:
         """Current (A) the drive is asked for, given torque commands (Nm), after saturation."""
-        lim = self._limit
-        return [min(max(t, -lim), lim) * self._inv_kt for t in tau_cmd]
+        return np.clip(np.asarray(tau_cmd, dtype=float), -self._limit, self._limit) * self._inv_kt
 
-    def reset(self, tau_cmd: list[float]) -> None:
+    def reset(self, tau_cmd) -> None:
         """Start in steady state under ``tau_cmd`` (the arm was already holding itself)."""
         self.current = self.current_command(tau_cmd)
 
-    def torque(self) -> list[float]:
+    def torque(self) -> np.ndarray:
         """Joint torque the present currents produce."""
-        return [i * k for i, k in zip(self.current, self.torque_constant)]
+        return self.current * self.torque_constant
 
-    def step(self, tau_cmd: list[float]) -> list[float]:
+    def step(self, tau_cmd) -> np.ndarray:
         """Hold ``tau_cmd`` for one step; return the joint torque averaged over it."""
-        decay, average, lim, inv_kt = self._decay, self._average, self._limit, self._inv_kt
-        out, current = [], []
-        for tau, i0, kt in zip(tau_cmd, self.current, self.torque_constant):
-            target = min(max(tau, -lim), lim) * inv_kt  # as current_command, inlined: this runs at 500 Hz
-            out.append((target + (i0 - target) * average) * kt)
-            current.append(target + (i0 - target) * decay)
-        self.current = current
-        return out
+        return _step(np.asarray(tau_cmd, dtype=float), self.current, self.torque_constant, self._decay, self._average,
+                     self._limit, self._inv_kt)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -37,4 +38,9 @@ class CableParams:
 
     def torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torque the cable exerts at configuration ``q`` and velocity ``qd``."""
-        return self._rest_torque - self.stiffness @ q - self.damping @ qd
+        return _torque(self._rest_torque, self.stiffness, self.damping, q, qd)
+
+
+@njit(cache=True)
+def _torque(rest_torque, stiffness, damping, q, qd):  # pragma: no cover - compiled: it runs every control step
+    return rest_torque - np.dot(stiffness, q) - np.dot(damping, qd)

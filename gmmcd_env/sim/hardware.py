@@ -65,7 +65,7 @@ class Hardware:
                          if fidelity.velocity_estimation else None)
         self.q = self.qd = np.zeros(n)  # true link-side state, as arrays (never written in place)
         self._q, self._qd = [0.0] * n, [0.0] * n
-        self.drive_torque = [0.0] * n  # what the actuators delivered over the last step
+        self.drive_torque = np.zeros(n)  # what the actuators delivered over the last step
         self.q_motor = np.zeros(n)  # motor angle over the ratio (rad at the joint), as the encoder sees it
 
     def reset(self, q: np.ndarray, tau_hold: np.ndarray) -> None:
@@ -73,12 +73,12 @@ class Hardware:
         self.plant.reset(q)
         self._q, self._qd = [float(x) for x in q], [0.0] * self.n
         self.q, self.qd = np.array(self._q), np.zeros(self.n)
-        self.actuators.reset([float(t) for t in tau_hold])
+        self.actuators.reset(tau_hold)
         self.drive_torque = self.actuators.torque()
         if self.friction is not None:
             self.friction.reset()
         if self.drive is not None:
-            self.drive.reset(np.array(self.drive_torque))
+            self.drive.reset(self.drive_torque)
         self.encoder.reset(self.drive_torque)
         if self.velocity is not None:
             self.velocity.reset(self.encoder.read(self._motor_angle(), self.drive_torque))
@@ -87,7 +87,7 @@ class Hardware:
              link: int = -1, jacobian: np.ndarray | None = None) -> None:
         """Hold ``tau_cmd`` for one control step, with an optional world ``force`` at world ``point`` on
         ``link``, whose translation Jacobian is ``jacobian`` (the drive's model of the links needs J^T F)."""
-        self.drive_torque = torque = self.actuators.step(tau_cmd.tolist())
+        self.drive_torque = torque = self.actuators.step(tau_cmd)
         levels = None
         if self.drive is not None:
             other = self.cable.torque(self.q, self.qd) if self.cable is not None else np.zeros(self.n)
@@ -104,21 +104,21 @@ class Hardware:
         self._q, self._qd = self.plant.step(torque, levels, force, point, link)
         self.q, self.qd = np.array(self._q), np.array(self._qd)
 
-    def _motor_angle(self) -> list[float]:
+    def _motor_angle(self) -> np.ndarray:
         """The rotors' angles over the ratio (rad at the joint): simulated by the drive, else the link angle."""
         if self.drive is None:
-            return self._q
-        return (self.q + self.drive.phi).tolist()
+            return self.q
+        return self.q + self.drive.phi
 
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured joint angles and estimated velocities after the last step."""
-        q = self.encoder.read(self._motor_angle(), self.drive_torque)
-        self.q_motor = np.array(self.encoder.motor_angle)
+        q = self.encoder.read(self._motor_angle(), self.drive_torque)  # fresh arrays, never written in place
+        self.q_motor = self.encoder.motor_angle
         if self.velocity is not None:
             qd = self.velocity.update(q)
         else:  # an exact velocity sensor on the motor
-            qd = self._qd if self.drive is None else self.qd + self.drive.phid
-        return np.array(q), np.array(qd)
+            qd = self.qd.copy() if self.drive is None else self.qd + self.drive.phid
+        return q, qd
 
     def close(self) -> None:
         self.plant.close()

@@ -4,8 +4,8 @@ it at the control rate and low-pass filtering (no torque sensor).
 With the two-mass drive (``gmmcd_env.sim.drive``, v1) the encoder reads the rotor's simulated angle; without
 it (v0) the rotor has no dynamics and ``Encoder`` places it on a flank of the play itself.
 
-Plain floats throughout: for four joints they are several times faster than numpy, and all of
-this runs every control step.
+All of this runs every control step, so the per-sample work is compiled (numba), in the same floating-point
+operations and order as the plain-float code it replaced (the env's rollouts are unchanged to the bit).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
 from scipy.signal import butter
 
 from gmmcd_env.core.validation import check_int, check_number
@@ -40,6 +42,26 @@ class SensingConfig:
         check_number("SensingConfig.backlash_switch_torque", self.backlash_switch_torque, minimum=0.0)
 
 
+@njit(cache=True)
+def _read(angle, torque, flank, half_play, switch_torque, resolution, inverse):  # pragma: no cover - compiled
+    """The motor-side angles (the flank moved by the torque, v0: ``half_play`` not empty) and their rounded counts."""
+    n = angle.shape[0]
+    motor = angle.copy()
+    if half_play.shape[0]:
+        for i in range(n):
+            if torque[i] > switch_torque:
+                flank[i] = 1.0
+            elif torque[i] < -switch_torque:
+                flank[i] = -1.0
+            motor[i] = angle[i] + flank[i] * half_play[i]
+    counts = motor.copy()
+    if resolution > 0:
+        for i in range(n):
+            # half to even, as Python's round; + 0.0 turns rint's -0.0 into the 0.0 an integer count gives
+            counts[i] = np.rint(motor[i] * inverse) * resolution + 0.0
+    return motor, counts
+
+
 class Encoder:
     """The motor-side encoder of each joint: it rounds the motor's angle to whole counts.
 
@@ -53,66 +75,71 @@ class Encoder:
 
     def __init__(self, play: list[float] | None, resolution: float, switch_torque: float = 0.05):
         self.half_play = None if play is None else [0.5 * float(b) for b in play]
+        self._half_play = np.array(self.half_play if play is not None else [], dtype=float)
         self.resolution = float(resolution)
         self._inverse = 1.0 / self.resolution if self.resolution > 0 else 0.0
         self.switch_torque = float(switch_torque)
-        self.flank = [1.0] * (0 if play is None else len(play))
-        self.motor_angle: list[float] = []
+        self.flank = np.ones(len(self._half_play))
+        self.motor_angle = np.zeros(0)
 
-    def reset(self, torque: list[float]) -> None:
+    def reset(self, torque) -> None:
         """Motor on the flank the present torque loads."""
-        self.flank = [-1.0 if t < 0 else 1.0 for t in torque] if self.half_play is not None else []
+        if self.half_play is not None:
+            self.flank = np.where(np.asarray(torque, dtype=float) < 0, -1.0, 1.0)
 
-    def read(self, q_link: list[float], torque: list[float]) -> list[float]:
+    def read(self, q_link, torque) -> np.ndarray:
         """Encoder readings given the link angles (the motor angles if ``play`` is None) and the torques
         the gearboxes transmit."""
-        q = q_link
-        if self.half_play is not None:
-            s = self.switch_torque
-            self.flank = [1.0 if t > s else -1.0 if t < -s else f for t, f in zip(torque, self.flank)]
-            q = [x + f * h for x, f, h in zip(q, self.flank, self.half_play)]
-        self.motor_angle = q  # what the encoder reads before rounding
-        if self.resolution > 0:
-            res, inv = self.resolution, self._inverse
-            q = [round(x * inv) * res for x in q]
-        return q if q is not q_link else list(q)
+        self.motor_angle, counts = _read(np.asarray(q_link, dtype=float), np.asarray(torque, dtype=float), self.flank,
+                                         self._half_play, self.switch_torque, self.resolution, self._inverse)
+        return counts
+
+
+@njit(cache=True)
+def _filter(q, previous, sections, state, inv_dt):  # pragma: no cover - compiled
+    """Finite difference against ``previous``, then each second-order section in transposed direct form II
+    (``state``: sections x joints x 2, advanced in place)."""
+    n = q.shape[0]
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = (q[i] - previous[i]) * inv_dt
+    for k in range(sections.shape[0]):
+        b0, b1, b2, a1, a2 = sections[k, 0], sections[k, 1], sections[k, 2], sections[k, 3], sections[k, 4]
+        for i in range(n):
+            xi = x[i]
+            yi = b0 * xi + state[k, i, 0]
+            state[k, i, 0] = b1 * xi - a1 * yi + state[k, i, 1]
+            state[k, i, 1] = b2 * xi - a2 * yi
+            x[i] = yi
+    return x
 
 
 class VelocityEstimator:
     """Finite difference at the control rate, then an online Butterworth low-pass.
 
-    scipy designs the filter (second-order sections); the per-sample update is written out
-    (transposed direct form II) because ``scipy.signal.lfilter`` costs tens of microseconds per
-    call, too much at 500 Hz.
+    scipy designs the filter (second-order sections); the per-sample update is compiled (transposed
+    direct form II) because ``scipy.signal.lfilter`` costs tens of microseconds per call, too much at 500 Hz.
     """
 
     def __init__(self, n: int, dt: float, cutoff_hz: float = 40.0, order: int = 2):
         self.dt, self.n = float(dt), n
         self.sos = butter(order, cutoff_hz, fs=1.0 / dt, output="sos")
-        self._sections = [tuple(float(c) for c in (b0, b1, b2, a1, a2)) for b0, b1, b2, _, a1, a2 in self.sos]
+        self._sections = np.array([(b0, b1, b2, a1, a2) for b0, b1, b2, _, a1, a2 in self.sos], dtype=float)
         self.reset([0.0] * n)
 
-    def reset(self, q: list[float], qd: list[float] | None = None) -> None:
+    def reset(self, q, qd=None) -> None:
         """Start at angle ``q`` in steady state at velocity ``qd`` (default at rest)."""
-        self.previous = list(q)
-        x = [0.0] * self.n if qd is None else list(qd)
-        self.state = []  # per section, per joint: [s1, s2]
-        for b0, b1, b2, a1, a2 in self._sections:
+        self.previous = np.array(q, dtype=float)
+        x = [0.0] * self.n if qd is None else [float(v) for v in qd]
+        self.state = np.zeros((len(self._sections), self.n, 2))  # per section, per joint: [s1, s2]
+        for k, (b0, b1, b2, a1, a2) in enumerate(self._sections.tolist()):
             gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
-            self.state.append([[gain * xi - b0 * xi, b2 * xi - a2 * gain * xi] for xi in x])
+            self.state[k] = [[gain * xi - b0 * xi, b2 * xi - a2 * gain * xi] for xi in x]
             x = [gain * xi for xi in x]
 
-    def update(self, q: list[float]) -> list[float]:
+    def update(self, q) -> np.ndarray:
         """Velocity estimate after measuring angle ``q``."""
-        inv_dt = 1.0 / self.dt
-        x = [(a - b) * inv_dt for a, b in zip(q, self.previous)]
+        q = np.array(q, dtype=float)  # a copy: the next difference must not see the caller's later changes
+        x = _filter(q, self.previous, self._sections, self.state, 1.0 / self.dt)
         self.previous = q
-        for (b0, b1, b2, a1, a2), states in zip(self._sections, self.state):
-            y = []
-            for xi, s in zip(x, states):
-                yi = b0 * xi + s[0]
-                s[0] = b1 * xi - a1 * yi + s[1]
-                s[1] = b2 * xi - a2 * yi
-                y.append(yi)
-            x = y
         return x
