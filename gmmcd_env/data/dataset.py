@@ -11,6 +11,7 @@ import pandas as pd
 from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.core.signals import PER_JOINT, PUSH_KINDS, TARGETS
 from gmmcd_env.core.validation import check_int
+from gmmcd_env.envs.monitor import LowCostArmEnv
 from gmmcd_env.envs.registration import ENV_ID
 
 
@@ -22,6 +23,8 @@ def record(env: gym.Env, seed: int, options: dict[str, Any] | None = None) -> di
         raise ValueError("record: the env's episodes are never truncated (episode_seconds=None); "
                          "record a bounded episode, or step the env yourself")
     env.reset(seed=seed, options=options)
+    if type(env) is LowCostArmEnv:  # the monitor env itself, unwrapped: its own loop, the same values
+        return env.record_steps(steps)
     first = env.step(0)[4]
     run = {key: np.empty((steps, *np.shape(value)), dtype=np.asarray(value).dtype) for key, value in first.items()}
     rows = [(run[key], key) for key in first]  # filled in place: stacking a list of dicts cost a fifth of collect

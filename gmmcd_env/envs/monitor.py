@@ -325,16 +325,42 @@ class LowCostArmEnv(gym.Env):
     def step(self, action):
         self._check_can_step()
         alarm = self._check_action(action)
+        t = self._tick()
+        obs = self._observation()
+        info = self._info(t)
+        reward = 1.0 if alarm == info["in_collision"] else -1.0
+        return obs, reward, False, self._truncated, info
+
+    def _tick(self) -> float:
+        """One control step of the episode and its ground truth; returns the time reached."""
         k = self._k
         self._control_step(k, k * CONTROL_DT)
         self._k = k + 1
         t = self._k * CONTROL_DT
         self._ground_truth(t)
-        obs = self._observation()
-        info = self._info(t)
-        reward = 1.0 if alarm == info["in_collision"] else -1.0
         self._truncated = self.episode_steps is not None and self._k >= self.episode_steps
-        return obs, reward, False, self._truncated, info
+        return t
+
+    def record_steps(self, steps: int) -> dict[str, np.ndarray]:
+        """Advance ``steps`` control steps (the alarm does not move the arm) and return each step's info
+        stacked under the info's keys (steps x ...): what ``step`` would give, bit for bit, without building
+        an observation, a reward and a dict per step (``gmmcd_env.collect``'s loop, a third faster)."""
+        self._check_can_step()
+        steps = check_int("steps", steps, minimum=1)
+        if self.episode_steps is not None and self._k + steps > self.episode_steps:
+            raise ValueError(f"steps: {steps} would pass the episode's end ({self.episode_steps - self._k} left)")
+        first = self._info(self._tick())
+        run = {key: np.empty((steps, *np.shape(v)), dtype=np.asarray(v).dtype) for key, v in first.items()}
+        rows = [(run[key], key) for key in first]
+        for column, key in rows:
+            column[0] = first[key]
+        for i in range(1, steps):
+            info = self._info(self._tick())
+            for column, key in rows:
+                column[i] = info[key]
+        if not all(np.isfinite(run[key]).all() for key in ("q", "qd", "tau_cmd", "residual")):
+            self._observation()  # raises the divergence error of the last, non-finite state
+        return run
 
     def _check_action(self, action) -> bool:
         if type(action) in _ALARM_TYPES and (action == 0 or action == 1):  # the common case, cheaply

@@ -355,3 +355,23 @@ def test_public_names():
     """The package exposes the registered id and the CAD URDF."""
     assert gmmcd_env.ENV_ID == ENV_ID and ENV_ID in gym.registry
     assert os.path.isfile(gmmcd_env.URDF_PATH) and "<robot" in open(gmmcd_env.URDF_PATH).read()
+
+
+def test_record_steps_is_the_step_api():
+    """record_steps gives every info key of the steps it runs exactly as step would, then refuses to run past
+    the episode's end; the env goes on from where it stopped."""
+    steps = gym.make(ENV_ID, episode_seconds=1.2).unwrapped
+    loop = gym.make(ENV_ID, episode_seconds=1.2).unwrapped
+    steps.reset(seed=2)
+    loop.reset(seed=2)
+    infos = [loop.step(0)[4] for _ in range(500)]
+    run = steps.record_steps(400)
+    run_rest = steps.record_steps(100)
+    assert set(run) == set(infos[0])
+    for key in run:
+        assert np.array_equal(np.concatenate([run[key], run_rest[key]]), np.array([i[key] for i in infos])), key
+    assert np.array_equal(steps.step(0)[0], loop.step(0)[0])
+    with pytest.raises(ValueError, match="pass the episode's end"):
+        steps.record_steps(100)
+    steps.close()
+    loop.close()
