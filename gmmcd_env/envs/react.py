@@ -25,8 +25,17 @@ from gmmcd_env.sim.arm import MAX_TORQUE
 from gmmcd_env.sim.dynamics import ArmDynamics
 from gmmcd_env.tasks.contacts import SCENARIOS, Contact, ContactSpec, ScenarioConfig, draw_contact
 
-# Nm: the offset is added to the tracking command limited to the actuators' range (+-21 Nm), so an
-# offset of up to twice that range reaches every torque the actuators can give from any command.
+ACTIONS = ("impedance", "torque")
+# action="impedance": the action is the velocity of the reaction's reference q_des, which the controller's own
+# law (computed torque on the nominal model, the tracking gains) holds the arm to at 500 Hz, starting from the
+# pose where the trigger fired; a zero action holds that pose. 1 rad/s per unit covers the test motion's joint
+# speeds (at most 50 deg/s = 0.87 rad/s), so retracing the path at the speed it came is reachable, while an
+# exploring agent's first actions (a few tenths) move the reference gently. The tracking gains keep the hold
+# as stiff as tracking was (they are tuned for this arm: benchmarks/controller_gains.py).
+VELOCITY_SCALE = 1.0  # rad/s of q_des per unit of action
+DEFLECTION_BOUND = np.pi  # rad, observation bound of q_des - q
+# action="torque": Nm; the offset is added to the tracking command limited to the actuators' range (+-21 Nm),
+# so an offset of up to twice that range reaches every torque the actuators can give from any command.
 ACTION_SCALE = 2.0 * MAX_TORQUE
 FORCE_SCALE = 10.0  # N: the force and impulse terms are in units of 10 N and 10 N s (ours)
 RECOVERY_SECONDS = 0.25  # the end of the window over which the recovery error is measured
@@ -67,16 +76,23 @@ class ReactionEnv(LowCostArmEnv):
 
     ## Action Space
 
-    ``Box(-1, 1, (4,))``: joint-torque offsets in units of 42 Nm, twice an actuator's maximum torque,
-    added to the tracking controller's command limited to the actuators' +-21 Nm (so any torque they
-    can give is reachable), and held for ``500 / agent_hz`` control steps. Actions outside the box are
-    clipped.
+    ``Box(-1, 1, (4,))``, held for ``500 / agent_hz`` control steps; actions outside the box are clipped.
+
+    - ``action="impedance"`` (default): the velocity of the reaction's reference ``q_des``, 1 rad/s per
+      unit (``VELOCITY_SCALE``). ``q_des`` starts at the measured pose where the trigger fired and
+      integrates the action at 500 Hz; the controller's own law, computed torque on the nominal model
+      with the tracking gains, holds the arm to (``q_des``, its velocity). A zero action holds the pose
+      the trigger found.
+    - ``action="torque"``: joint-torque offsets in units of 42 Nm, twice an actuator's maximum torque,
+      added to the tracking controller's command limited to the actuators' +-21 Nm (so any torque they
+      can give is reachable).
 
     ## Observation Space
 
-    ``Box(18,)``, float32: the ``monitor`` observation (measured q, estimated qd, torque command,
-    residual), then the trigger's alarm at the last control step (0 or 1) and the time since the
-    episode's trigger (s).
+    ``Box(18,)`` (torque) or ``Box(22,)`` (impedance), float32: the ``monitor`` observation (measured q,
+    estimated qd, torque command, residual), with impedance the reference's deflection ``q_des - q``
+    (rad), then the trigger's alarm at the last control step (0 or 1) and the time since the episode's
+    trigger (s).
 
     ## Rewards
 
@@ -101,7 +117,8 @@ class ReactionEnv(LowCostArmEnv):
 
     ## Arguments
 
-    ``reaction`` (default "hand"), ``trigger``, ``agent_hz`` (default 100; must divide 500),
+    ``reaction`` (default "hand"), ``trigger``, ``action`` ("impedance" or "torque"), ``agent_hz``
+    (default 100; must divide 500),
     ``reaction_seconds`` (2.0), ``trigger_timeout`` (1.0 s), ``reward_weights``, ``scenario_config`` (a
     ``gmmcd_env.tasks.contacts.ScenarioConfig``), ``relief_force`` (5 N), ``recovery_tolerance`` (0.05 rad),
     and the arm's arguments of ``LowCostArmEnv`` (``arm_seed``, ``fidelity``, ...) except ``pushes`` and
@@ -110,15 +127,18 @@ class ReactionEnv(LowCostArmEnv):
     ## Version History
 
     - v1: the task under its own id, ``gmmcd_env/LowCostArmReact-v1`` (before: ``task="react"`` on
-      ``gmmcd_env/LowCostArm-v1``, which still works with a ``DeprecationWarning``).
+      ``gmmcd_env/LowCostArm-v1``, which still works with a ``DeprecationWarning``); ``action="impedance"``
+      the default (before: torque offsets, kept as ``action="torque"``).
     """
 
-    def __init__(self, reaction: str = "hand", trigger: Any = "GMM", agent_hz: int = 100,
+    def __init__(self, reaction: str = "hand", trigger: Any = "GMM", action: str = "impedance", agent_hz: int = 100,
                  reaction_seconds: float = 2.0, trigger_timeout: float = 1.0,
                  reward_weights: RewardWeights = RewardWeights(), scenario_config: ScenarioConfig = ScenarioConfig(),
                  relief_force: float = 5.0, recovery_tolerance: float = 0.05, **arm: Any):
         if reaction not in SCENARIOS:
             raise ValueError(f"reaction: expected one of {SCENARIOS}, got {reaction!r}")
+        if action not in ACTIONS:
+            raise ValueError(f"action: expected one of {ACTIONS}, got {action!r}")
         for name in ("pushes", "episode_seconds"):
             if name in arm:
                 raise ValueError(f"{name}: the react task sets it; drop it")
@@ -143,7 +163,7 @@ class ReactionEnv(LowCostArmEnv):
                              f"{horizon:.1f} s")
         super().__init__(task="monitor", pushes=False, episode_seconds=horizon, **arm)
         self.task = "react"
-        self.reaction, self.agent_hz = reaction, int(agent_hz)
+        self.reaction, self.action_mode, self.agent_hz = reaction, action, int(agent_hz)
         self.trigger_name = trigger if isinstance(trigger, str) else type(trigger).__name__
         self.reaction_seconds, self.trigger_timeout = float(reaction_seconds), float(trigger_timeout)
         self.reward_weights, self.scenario_config = reward_weights, scenario_config
@@ -154,10 +174,12 @@ class ReactionEnv(LowCostArmEnv):
         self._detector = resolve_trigger(trigger, ENV_IDS[self.version], arm_arguments)
         self._link_model = ArmDynamics()  # link-side inertia for the contact's integration (no rotors)
         self.action_space = spaces.Box(-1.0, 1.0, (N_JOINTS,), dtype=np.float32)
-        low = np.concatenate([-self._high, [0.0, 0.0]]).astype(np.float32)
-        high = np.concatenate([self._high, [1.0, self.reaction_seconds]]).astype(np.float32)
+        deflection = np.full(N_JOINTS if action == "impedance" else 0, DEFLECTION_BOUND)
+        low = np.concatenate([-self._high, -deflection, [0.0, 0.0]]).astype(np.float32)
+        high = np.concatenate([self._high, deflection, [1.0, self.reaction_seconds]]).astype(np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._offset = np.zeros(N_JOINTS)
+        self._q_des = self._qd_des = None  # the reaction's reference (impedance), from the trigger on
         self.contact: Contact | None = None
 
     # --- what a reaction policy may read -------------------------------------------------------
@@ -179,6 +201,23 @@ class ReactionEnv(LowCostArmEnv):
         at the measured state, limited to the actuators' range: what the agent's offset is added to."""
         return np.clip(LowCostArmEnv._command(self, self._k if k is None else k), -MAX_TORQUE, MAX_TORQUE)
 
+    def impedance_command(self, q_des: np.ndarray, qd_des: np.ndarray, qdd_des: np.ndarray | None = None) -> np.ndarray:
+        """The controller's law, computed torque on the nominal model with the tracking gains, holding the
+        measured state to the desired motion (``q_des``, ``qd_des``, ``qdd_des``, default 0), limited to the
+        actuators' range: what ``action="impedance"`` runs at 500 Hz, and what baselines turn into torques."""
+        q, qd = self._q, self._qd
+        mass, coriolis, gravity = self._terms
+        gains = self.controller.gains
+        qdd = np.zeros(N_JOINTS) if qdd_des is None else qdd_des
+        tau = mass @ (qdd + gains.kd * (qd_des - qd) + gains.kp * (q_des - q)) + coriolis @ qd + gravity
+        return np.clip(tau, -MAX_TORQUE, MAX_TORQUE)
+
+    @property
+    def reaction_reference(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The reaction's reference (``q_des``, its velocity) of ``action="impedance"``; None before the trigger
+        and with ``action="torque"``."""
+        return None if self._q_des is None else (self._q_des, self._qd_des)
+
     @property
     def residual(self) -> np.ndarray:
         return self._residual
@@ -188,6 +227,7 @@ class ReactionEnv(LowCostArmEnv):
         if options:
             raise ValueError(f"options: the react task takes none, got {sorted(options)}")
         self.contact, self._offset = None, np.zeros(N_JOINTS)  # the warm-up: no contact, no agent
+        self._q_des = self._qd_des = None
         super().reset(seed=seed)
         spec = draw_contact(self.np_random, self.reaction, self.scenario_config, self._reference_motion)
         self.contact = Contact(spec, CONTROL_DT)
@@ -211,6 +251,8 @@ class ReactionEnv(LowCostArmEnv):
         self._recovery: list[float] = []
         self._late_force = 0.0
         self._force_at_trigger = self.contact.force
+        if self.action_mode == "impedance":  # the reaction's reference starts at rest at the pose the trigger found
+            self._q_des, self._qd_des = self._q.copy(), np.zeros(N_JOINTS)
         return self._observation_react(), self._react_info(info, {})
 
     def _reference_motion(self, t: float, link: int, point: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -223,14 +265,20 @@ class ReactionEnv(LowCostArmEnv):
         self._check_can_step()
         a = np.asarray(action, dtype=float)
         if a.shape != (N_JOINTS,) or not np.isfinite(a).all():
-            raise ValueError(f"action: expected {N_JOINTS} finite torque offsets in [-1, 1], got {action!r}")
+            unit = "reference velocities" if self.action_mode == "impedance" else "torque offsets"
+            raise ValueError(f"action: expected {N_JOINTS} finite {unit} in [-1, 1], got {action!r}")
         a = np.clip(a, -1.0, 1.0)
-        self._offset = ACTION_SCALE * a
+        if self.action_mode == "torque":
+            self._offset = ACTION_SCALE * a
+        else:
+            self._qd_des = VELOCITY_SCALE * a
         weights, terms = self.reward_weights, {"force": 0.0, "impulse": 0.0, "effort": 0.0, "tracking": 0.0}
         effort = float(a @ a) / N_JOINTS
         info: dict[str, Any] = {}
         for _ in range(self.steps_per_action):
             k = self._k
+            if self._q_des is not None:  # the reference moves at the action's velocity, one control step at a time
+                self._q_des = self._q_des + CONTROL_DT * self._qd_des
             info = self._advance()
             force = self.contact.force
             rise = max(0.0, force - self._peak)
@@ -275,6 +323,8 @@ class ReactionEnv(LowCostArmEnv):
 
     # --- the arm's hooks ---------------------------------------------------------------------------
     def _command(self, k: int) -> np.ndarray:
+        if self._q_des is not None:
+            return self.impedance_command(self._q_des, self._qd_des)
         return self.tracking_command(k) + self._offset
 
     def _external_force(self, t: float):
@@ -311,7 +361,10 @@ class ReactionEnv(LowCostArmEnv):
     # --- what the agent sees -----------------------------------------------------------------------
     def _observation_react(self) -> np.ndarray:
         since = min(self._k * CONTROL_DT - self.trigger_time, self.reaction_seconds)
-        return np.concatenate([self._observation(), np.array([float(self._alarm), since], np.float32)])
+        deflection = (np.clip(self._q_des - self._q, -DEFLECTION_BOUND, DEFLECTION_BOUND) if self.action_mode == "impedance"
+                      else np.zeros(0))
+        return np.concatenate([self._observation(), deflection.astype(np.float32),
+                               np.array([float(self._alarm), since], np.float32)])
 
     def _react_info(self, info: dict[str, Any], terms: dict[str, float]) -> dict[str, Any]:
         contact = self.contact

@@ -1,25 +1,36 @@
 """Reaction baselines of the collision-handling literature, as policies of the ``react`` task.
 
-Each turns a desired joint torque into the task's action (an offset to the tracking controller's
-command): it reacts for ``react_seconds`` from the trigger, returns to the reference, and leaves the
-arm to the tracking controller (offset 0): one reaction per episode. The strategies are those compared by De Luca,
-Albu-Schaeffer, Haddadin and Hirzinger, "Collision detection and safe reaction with the DLR-III
-lightweight manipulator arm" (IROS 2006), and Haddadin, Albu-Schaeffer, De Luca and Hirzinger,
-"Collision detection and reaction: a contribution to safe physical human-robot interaction" (IROS
-2008), and surveyed in Haddadin, De Luca and Albu-Schaeffer, "Robot collisions: a survey on
-detection, isolation, and identification" (IEEE T-RO 33, 2017):
+Each baseline is a reference motion for the arm while it reacts, (``q_des``, ``qd_des``), which it
+turns into the env's action: with ``action="impedance"`` the reference velocity that brings the env's
+own reaction reference onto it by the end of the agent step; with ``action="torque"`` the offset that
+makes the command the controller's law on it. So every baseline acts through either action, at the
+agent's rate, reading what the arm's own controller has (its model, gains, reference and residual): the
+comparison with a trained agent is like for like. The strategies (De Luca, Albu-Schaeffer, Haddadin and
+Hirzinger, "Collision detection and safe reaction with the DLR-III lightweight manipulator arm", IROS
+2006; Haddadin, Albu-Schaeffer, De Luca and Hirzinger, "Collision detection and reaction: a contribution
+to safe physical human-robot interaction", IROS 2008; Haddadin, De Luca and Albu-Schaeffer, "Robot
+collisions: a survey on detection, isolation, and identification", IEEE T-RO 33, 2017):
 
 - ``ignore``: keep tracking (strategy 0);
-- ``stop``: hold the position the trigger found, on the tracking controller's gains (a stop of
-  category 1/2, by control rather than by brakes);
-- ``float``: gravity compensation only, so the arm gives way to the contact ("torque control with
-  gravity compensation");
+- ``stop``: hold the pose the trigger found (a stop of category 1/2, by control rather than brakes);
+  through ``action="impedance"`` it is the zero action;
+- ``float``: gravity compensation only, so the arm gives way to the contact ("torque control with gravity
+  compensation"), damped and tied to the trigger's pose by a soft spring so that it does not drift away
+  on its momentum and its inaccurate gravity model (damping injection; ours: 5 % of the hold's
+  stiffness, 30 % of its damping);
 - ``reflex``: tau = g(q) + K_R r, driving the arm along the residual, which estimates the external
   torque, away from the contact ("reflex torque reaction");
+- ``admittance``: the reference yields along the estimated external torque, qd_des = r / D through a
+  dead band, with the controller's gravity compensation holding the rest (admittance control: the
+  virtual damping D of Hogan, "Impedance control: an approach to manipulation", J. Dyn. Syst. Meas.
+  Control 107, 1985; the admittance-mode reaction of the survey above);
 - ``retract``: move back along the path it came by, at the speed it came ("retraction").
 
-They act through the same ``Box(-1, 1)`` action as a trained agent, at the same ``agent_hz``, reading
-what the arm's own controller has (its model, gains and reference), so the comparison is like for like.
+Each reacts from the trigger until the contact is over, that is until the residual (the external-torque
+estimate) has stayed below ``CONTACT_OVER_LEVEL`` on every joint for ``CONTACT_OVER_SECONDS``, then returns
+to the moving reference along a minimum-jerk blend (Flash and Hogan, "The coordination of arm movements",
+J. Neurosci. 5, 1985). It reacts again only when the trigger alarms while the residual is above the
+level: the trigger alone alarms 15-45 % of the time on a stopped or floating arm out of contact.
 """
 
 from __future__ import annotations
@@ -29,121 +40,211 @@ from typing import Any
 import numpy as np
 
 from gmmcd_env.core.constants import CONTROL_DT, N_JOINTS
-from gmmcd_env.envs.react import ACTION_SCALE, ReactionEnv
+from gmmcd_env.envs.react import ACTION_SCALE, VELOCITY_SCALE, ReactionEnv
 
 REFLEX_GAIN = 1.0  # K_R: the reflex's torque per unit residual (De Luca et al. 2006 leave it a design choice)
-# How long a baseline reacts (ours). Not "until the alarm clears", and once: the GMM trigger, fitted on
-# tracking data, alarms 15-45 % of the time on a stopped or floating arm out of contact (measured on
-# hand and clamp episodes), so its alarm says neither when a contact is over nor when a new one begins.
-REACT_SECONDS = 1.0
-RETURN_SECONDS = 0.5  # how long its return to the reference takes (ours)
+# The contact is over when no joint's residual has exceeded this for this long. A joint held still carries up
+# to its breakaway friction in its residual (the paper's 0.52 Nm, spread 20 %) and the as-built arm's gravity
+# error (a few tenths of Nm): 1.5 Nm is about three times the bench static friction (ours). 0.2 s: a simple
+# reaction time (Welford, "Reaction Times", 1980), how long a person takes to let go or pull away.
+CONTACT_OVER_LEVEL = 1.5  # Nm
+CONTACT_OVER_SECONDS = 0.2  # s
+# The external-torque estimate the rules read: the residual low-passed at the -lp detectors' 50 ms, so that the
+# encoder's quantisation noise in the residual (spikes of 1-2 Nm on joints 1 and 2) neither ends nor drives a
+# reaction.
+ESTIMATE_TIME_CONSTANT = 0.05  # s
+RETURN_SECONDS = 0.5  # how long the return to the moving reference takes (ours)
+ADMITTANCE_DAMPING = 5.0  # Nm s/rad: a 3 Nm push (10 N at 0.3 m) yields at 0.3 rad/s (ours)
+FLOAT_STIFFNESS, FLOAT_DAMPING = 0.05, 0.3  # float's spring and damping, as shares of the hold's (ours)
 
 
 class ReactionPolicy:
     """A baseline bound to one react env; ``predict`` follows stable-baselines3's signature.
 
-    Each episode it reacts from the trigger for ``react_seconds``, then returns to the reference along
-    a minimum-jerk blend over ``return_seconds`` (Flash and Hogan, "The coordination of arm movements",
-    J. Neurosci. 5, 1985), so that the tracking controller does not snap back into the person, and
-    then leaves the arm to the tracking controller.
+    Its phases: ``react`` (from the trigger until the contact is over), ``return`` (a minimum-jerk blend
+    from where the reaction left the arm to the moving reference, ``return_seconds``), ``track`` (the
+    tracking controller's reference). ``reactions`` counts how often it reacted in the episode.
     """
 
     name = "ignore"
 
-    def __init__(self, env, react_seconds: float = REACT_SECONDS, return_seconds: float = RETURN_SECONDS):
+    def __init__(self, env, level: float = CONTACT_OVER_LEVEL, over_seconds: float = CONTACT_OVER_SECONDS,
+                 return_seconds: float = RETURN_SECONDS, time_constant: float = ESTIMATE_TIME_CONSTANT):
         self.env: ReactionEnv = env.unwrapped
         if not isinstance(self.env, ReactionEnv):
             raise ValueError(f"{type(self).__name__}: expected a react-task env, got {type(self.env).__name__}")
-        self.react_seconds, self.return_seconds = float(react_seconds), float(return_seconds)
+        self.level, self.over_seconds, self.return_seconds = float(level), float(over_seconds), float(return_seconds)
+        self.time_constant = float(time_constant)
         self._phase = "track"  # until predict sees its first episode
+        self.reactions = 0
+        self.estimate = np.zeros(N_JOINTS)  # the external-torque estimate: the residual, low-passed
 
+    # --- the phases -----------------------------------------------------------------------------
     def _start_reaction(self) -> None:
         env = self.env
-        self._phase = "react"
+        self._phase, self.reactions = "react", self.reactions + 1
         self._anchor_step = env.step_index
         self._anchor_q = env.measured_state()[0].copy()
+        self._quiet_since = None
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+    def _contact_over(self) -> bool:
+        """Whether every joint's external-torque estimate has stayed below the level for ``over_seconds``."""
+        env = self.env
+        if np.abs(self.estimate).max() >= self.level:
+            self._quiet_since = None
+            return False
+        if self._quiet_since is None:
+            self._quiet_since = env.step_index
+        return (env.step_index - self._quiet_since) * CONTROL_DT >= self.over_seconds
+
+    def _update_estimate(self, new_episode: bool) -> None:
+        """Low-pass the residual once per agent step (from its present value at an episode's start)."""
+        residual = self.env.residual
+        if new_episode:
+            self.estimate = residual.copy()
+        else:
+            a = np.exp(-self.env.steps_per_action * CONTROL_DT / self.time_constant)
+            self.estimate = a * self.estimate + (1.0 - a) * residual
+
+    def _update_phase(self, observation: np.ndarray) -> None:
         env = self.env
         if float(observation[-1]) <= 0.0:  # the time since the trigger: a new episode
+            self.reactions = 0
             self._start_reaction()
-        if self._phase == "react" and (env.step_index - self._anchor_step) * CONTROL_DT >= self.react_seconds:
-            self._phase, self._return_start, self._return_q = "return", env.step_index, env.measured_state()[0].copy()
-        if self._phase == "return" and (env.step_index - self._return_start) * CONTROL_DT >= self.return_seconds:
+        elif self._phase == "react" and self._contact_over():
+            self._phase, self._return_start = "return", env.step_index
+            self._return_q = self._present_q()
+        elif self._phase == "return" and (env.step_index - self._return_start) * CONTROL_DT >= self.return_seconds:
             self._phase = "track"
-        if self._phase == "track":
-            return np.zeros(N_JOINTS, dtype=np.float32), state
-        desired = self.desired_torque(env) if self._phase == "react" else self._return_torque(env)
-        offset = desired - env.tracking_command()
-        return np.clip(offset / ACTION_SCALE, -1.0, 1.0).astype(np.float32), state
+        elif self._phase == "track" and float(observation[-2]) > 0.5 and np.abs(self.estimate).max() >= self.level:
+            self._start_reaction()  # alarmed again, and the estimate says it is no false alarm
 
-    def desired_torque(self, env: ReactionEnv) -> np.ndarray:
-        """The torque the strategy wants while it reacts."""
-        return env.tracking_command()
+    def _present_q(self) -> np.ndarray:
+        """Where the reference stands now: the env's reaction reference (impedance), else the measured pose."""
+        reference = self.env.reaction_reference
+        return (reference[0] if reference is not None else self.env.measured_state()[0]).copy()
 
-    def _return_torque(self, env: ReactionEnv) -> np.ndarray:
-        """Track a minimum-jerk blend from the pose the reaction left the arm in to the moving reference."""
-        k = env.step_index
+    # --- what it commands -----------------------------------------------------------------------
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        self._update_estimate(float(observation[-1]) <= 0.0)
+        self._update_phase(observation)
+        if self._phase == "react":
+            q_des, qd_des = self.reaction_reference(self.env)
+        elif self._phase == "return":
+            q_des, qd_des = self._return_reference()
+        else:
+            q_des, qd_des = self._tracking_reference()
+        return self._action(q_des, qd_des), state
+
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
+        """The reference (``q_des``, ``qd_des``) the strategy follows while it reacts."""
+        return self._tracking_reference()
+
+    def _tracking_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        k, reference = self.env.step_index, self.env.reference
+        return reference.q[k], reference.qd[k]
+
+    def _return_reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """A minimum-jerk blend from where the reaction left the reference to the moving reference."""
+        k, reference = self.env.step_index, self.env.reference
         x = min((k - self._return_start) * CONTROL_DT / self.return_seconds, 1.0)
         s = x**3 * (10 - 15 * x + 6 * x**2)
         s_rate = 30 * x**2 * (1 - x) ** 2 / self.return_seconds
-        reference = env.reference
-        q_des = self._return_q + s * (reference.q[k] - self._return_q)
-        qd_des = s_rate * (reference.q[k] - self._return_q) + s * reference.qd[k]
-        return _hold_law(env, q_des, qd_des, s * reference.qdd[k])
+        return (self._return_q + s * (reference.q[k] - self._return_q),
+                s_rate * (reference.q[k] - self._return_q) + s * reference.qd[k])
 
-
-def _hold_law(env: ReactionEnv, q_des: np.ndarray, qd_des: np.ndarray, qdd_des: np.ndarray) -> np.ndarray:
-    """The tracking controller's law (computed torque, its gains) on another desired motion."""
-    q, qd = env.measured_state()
-    mass, coriolis, gravity = env.model_terms()
-    gains = env.controller.gains
-    return mass @ (qdd_des + gains.kd * (qd_des - qd) + gains.kp * (q_des - q)) + coriolis @ qd + gravity
+    def _action(self, q_des: np.ndarray, qd_des: np.ndarray) -> np.ndarray:
+        """The env's action that follows (``q_des``, ``qd_des``): the reference velocity bringing the env's
+        reaction reference onto ``q_des`` within this agent step (impedance), or the torque offset making the
+        command the controller's law on it (torque)."""
+        env = self.env
+        if env.action_mode == "impedance":
+            held = env.steps_per_action * CONTROL_DT
+            velocity = qd_des + (q_des - env.reaction_reference[0]) / held
+            return np.clip(velocity / VELOCITY_SCALE, -1.0, 1.0).astype(np.float32)
+        offset = env.impedance_command(q_des, qd_des) - env.tracking_command()
+        return np.clip(offset / ACTION_SCALE, -1.0, 1.0).astype(np.float32)
 
 
 class Ignore(ReactionPolicy):
     name = "ignore"
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        return np.zeros(N_JOINTS, dtype=np.float32), state
+    def _update_phase(self, observation: np.ndarray) -> None:
+        self._phase = "track"  # never reacts
 
 
 class Stop(ReactionPolicy):
     name = "stop"
 
-    def desired_torque(self, env: ReactionEnv) -> np.ndarray:
-        zero = np.zeros_like(self._anchor_q)
-        return _hold_law(env, self._anchor_q, zero, zero)
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
+        return self._anchor_q, np.zeros(N_JOINTS)
 
 
 class Float(ReactionPolicy):
+    """Gravity compensation, damped and tied softly to the trigger's pose: with the controller's law
+    tau = M (Kp (q_des - q) + Kd (qd_des - qd)) + C qd + g, q_des = q + s (anchor - q) and qd_des = (1 - d) qd
+    leave g, a spring of s Kp M towards the anchor and a damping of d Kd M."""
+
     name = "float"
 
-    def desired_torque(self, env: ReactionEnv) -> np.ndarray:
-        return env.model_terms()[2]
+    def __init__(self, env, stiffness: float = FLOAT_STIFFNESS, damping: float = FLOAT_DAMPING, **phases: float):
+        super().__init__(env, **phases)
+        self.stiffness, self.damping = float(stiffness), float(damping)
+
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
+        q, qd = env.measured_state()
+        return q + self.stiffness * (self._anchor_q - q), (1.0 - self.damping) * qd
 
 
 class Reflex(ReactionPolicy):
+    """tau = g + K_R r: with the controller's law, qd_des = qd and q_des = q + (Kp M)^-1 (K_R r - C qd)."""
+
     name = "reflex"
 
-    def __init__(self, env, react_seconds: float = REACT_SECONDS, return_seconds: float = RETURN_SECONDS,
-                 gain: float = REFLEX_GAIN):
-        super().__init__(env, react_seconds, return_seconds)
+    def __init__(self, env, gain: float = REFLEX_GAIN, **phases: float):
+        super().__init__(env, **phases)
         self.gain = float(gain)
 
-    def desired_torque(self, env: ReactionEnv) -> np.ndarray:
-        return env.model_terms()[2] + self.gain * env.residual
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
+        q, qd = env.measured_state()
+        mass, coriolis, _ = env.model_terms()
+        push = np.linalg.solve(mass, self.gain * env.residual - coriolis @ qd) / env.controller.gains.kp
+        return q + push, qd
+
+
+class Admittance(ReactionPolicy):
+    """The reference yields along the external-torque estimate (the low-passed residual) through a dead band of
+    ``dead_band`` Nm: qd_des = (r_f - band) / D per joint (the band's sign with r_f), held by the controller's law,
+    which compensates gravity."""
+
+    name = "admittance"
+
+    def __init__(self, env, damping: float = ADMITTANCE_DAMPING, dead_band: float = 0.5, **phases: float):
+        super().__init__(env, **phases)
+        self.damping, self.dead_band = float(damping), float(dead_band)
+
+    def _start_reaction(self) -> None:
+        super()._start_reaction()
+        self._yield_q = self._anchor_q.copy()
+
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
+        held = env.steps_per_action * CONTROL_DT
+        r = self.estimate
+        velocity = np.sign(r) * np.maximum(np.abs(r) - self.dead_band, 0.0) / self.damping
+        now = self._yield_q  # the reference now, moving at the velocity through the agent step
+        self._yield_q = now + velocity * held
+        return now, velocity
 
 
 class Retract(ReactionPolicy):
     name = "retract"
 
-    def desired_torque(self, env: ReactionEnv) -> np.ndarray:
+    def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
         reference = env.reference
         back = max(2 * self._anchor_step - env.step_index, 0)  # as far back along the path as time has passed
-        return _hold_law(env, reference.q[back], -reference.qd[back], reference.qdd[back])
+        return reference.q[back], -reference.qd[back]
 
 
-BASELINES: dict[str, type[ReactionPolicy]] = {cls.name: cls for cls in (Ignore, Stop, Float, Reflex, Retract)}
+BASELINES: dict[str, type[ReactionPolicy]] = {
+    cls.name: cls for cls in (Ignore, Stop, Float, Reflex, Admittance, Retract)}
