@@ -146,8 +146,25 @@ def add_reaction_env_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trigger", default="GMM",
                    help="what starts the reaction: a detector name (fitted on the arm's excitation data) or 'truth'")
     p.add_argument("--arm-seed", type=int, default=0, help="which as-built arm")
+    p.add_argument("--action", choices=["impedance", "torque"], default="impedance",
+                   help="the react task's action: reference velocities under the controller's law, or torque offsets")
+
+
+def seed_list(text: str) -> tuple[int, ...]:
+    """``"1000-1029"``, ``"3,5,7"`` or a mix (``"1-3,9"``): the seeds, in order, each once."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            low, dash, high = part.strip().partition("-")
+            first, last = int(low), int(high) if dash else int(low)
+            if last < first or first < 0:
+                raise ValueError
+            seeds += range(first, last + 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seeds as A-B ranges or A,B,C lists of integers >= 0, got {text!r}")
+    return tuple(dict.fromkeys(seeds))
 
 
 def reaction_env_arguments(args: argparse.Namespace) -> dict:
     """The react-task arguments the reaction commands share."""
-    return {"trigger": args.trigger, "arm_seed": args.arm_seed}
+    return {"trigger": args.trigger, "arm_seed": args.arm_seed, "action": args.action}

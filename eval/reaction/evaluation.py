@@ -25,17 +25,19 @@ from gmmcd_env.envs.registration import REACT_ENV_ID
 from gmmcd_env.policies.reaction import BASELINES
 from gmmcd_env.tasks.contacts import SCENARIOS
 
-COLUMNS = ["policy", "scenario", "seed", "train_seed", "peak_force_n", "impulse_ns", "contact_s", "recovery_error_rad",
-           "success", "return", "force_at_trigger_n", "trigger_delay_s", "triggered", "withdrawn", "link"]
-SUMMARY_METRICS = {"peak_force_n": "peak force (N)", "impulse_ns": "impulse (N s)", "contact_s": "contact (s)",
+COLUMNS = ["policy", "scenario", "arm_seed", "seed", "train_seed", "return", "success", "peak_force_n", "impulse_ns",
+           "contact_s", "recovery_error_rad", "reactions", "reactions_after_withdrawal", "force_at_trigger_n",
+           "trigger_delay_s", "triggered", "withdrawn", "link"]
+SUMMARY_METRICS = {"return": "return", "peak_force_n": "peak force (N)", "impulse_ns": "impulse (N s)",
                    "recovery_error_rad": "recovery error (rad)"}
-COMPARED = ("peak_force_n", "impulse_ns")  # the paired comparisons of the summary
+COMPARED = ("return", "peak_force_n", "impulse_ns")  # the interval plot's rows
 RLIABLE_RESAMPLES = 2000
 
 
 @dataclass(frozen=True)
 class PolicySpec:
-    """A policy to evaluate: a baseline by name, or a saved agent by directory."""
+    """A policy to evaluate: a baseline by name, or a saved agent by directory (several directories under one
+    name pool their training seeds)."""
 
     name: str
     agent: str | None = None  # directory written by ``gmmcd train-reaction``
@@ -45,18 +47,28 @@ class PolicySpec:
             return BASELINES[self.name](env)
         from eval.reaction.training import Agent
 
-        return Agent(self.agent)
+        return Agent(self.agent, env)
+
+    def scenarios(self, scenarios: tuple[str, ...]) -> tuple[str, ...]:
+        """Where it is evaluated: a baseline everywhere, an agent on the scenario it was trained on."""
+        if self.agent is None:
+            return scenarios
+        from eval.reaction.training import load_config
+
+        trained = load_config(self.agent)[0].scenario
+        return (trained,) if trained in scenarios else ()
 
 
 @dataclass(frozen=True)
 class ReactionProtocol:
-    """Which scenarios and episode seeds, on which env."""
+    """Which scenarios, arms and episode seeds, on which env."""
 
     scenarios: tuple[str, ...] = SCENARIOS
     seeds: tuple[int, ...] = tuple(range(1000, 1030))
+    arm_seeds: tuple[int, ...] = (0,)
     env_id: str = REACT_ENV_ID
-    env: dict[str, Any] = field(default_factory=dict)  # react-task arguments (trigger, arm_seed, ...)
-    trace_scenario: str = "hand"  # whose first seed's contact force over time is recorded for the plot
+    env: dict[str, Any] = field(default_factory=dict)  # react-task arguments but the arm (trigger, tier, ...)
+    trace_scenario: str = "hand"  # whose first episode's contact force over time is recorded for the plot
 
     def __post_init__(self) -> None:
         unknown = [s for s in self.scenarios if s not in SCENARIOS]
@@ -64,51 +76,72 @@ class ReactionProtocol:
             raise ValueError(f"scenarios: expected some of {SCENARIOS}, got {list(self.scenarios)}")
         if not self.seeds:
             raise ValueError("seeds: need at least one episode seed")
+        if not self.arm_seeds:
+            raise ValueError("arm_seeds: need at least one arm")
+        if "arm_seed" in self.env:
+            raise ValueError("env: give the arms as arm_seeds, not env['arm_seed']")
+
+    def make_env(self, scenario: str, arm_seed: int) -> gym.Env:
+        return gym.make(self.env_id, reaction=scenario, arm_seed=arm_seed, **self.env)
 
 
 def run_episode(env: gym.Env, policy, seed: int, trace: bool = False) -> tuple[dict[str, Any], pd.DataFrame | None]:
-    """One reaction episode: its figures (``COLUMNS`` less the labels) and optionally its force trace."""
+    """One reaction episode: its figures (``COLUMNS`` less the labels) and optionally its force trace. A
+    baseline's reactions are counted, and those it starts after the person has withdrawn: false alarms."""
     obs, info = env.reset(seed=seed)
-    total, rows, done = 0.0, [], False
+    total, rows, done, late_reactions = 0.0, [], False, 0
+    counts = hasattr(policy, "reactions")
     if trace:
         rows.append((0.0, info["contact_force"]))
     while not done:
+        before = policy.reactions if counts else 0
         action, _ = policy.predict(obs, deterministic=True)
+        if counts and policy.reactions > before and not info["contact_present"]:
+            late_reactions += 1
         obs, reward, terminated, truncated, info = env.step(action)
         total += reward
         done = terminated or truncated
         if trace:
             rows.append((info["time_since_trigger"], info["contact_force"]))
-    figures = {**info["reaction"], "success": bool(info["is_success"]), "return": total}
+    figures = {**info["reaction"], "success": bool(info["is_success"]), "return": total,
+               "reactions": policy.reactions if counts else np.nan,
+               "reactions_after_withdrawal": late_reactions if counts else np.nan}
     return figures, (pd.DataFrame(rows, columns=["t", "contact_force_n"]) if trace else None)
 
 
-def _evaluate_one(protocol: ReactionProtocol, scenario: str, spec: PolicySpec) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """Every seed of one scenario under one policy (a worker's share)."""
+def _evaluate_one(protocol: ReactionProtocol, scenario: str, arm_seed: int,
+                  spec: PolicySpec) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Every seed of one scenario and arm under one policy (a worker's share)."""
     import torch  # one thread per worker: the workers already fill the cores
 
     torch.set_num_threads(1)
-    env = gym.make(protocol.env_id, reaction=scenario, **protocol.env)
+    env = protocol.make_env(scenario, arm_seed)
     policy = spec.build(env)
     train_seed = policy.config.seed if spec.agent is not None else np.nan
     rows, trace = [], None
     for i, seed in enumerate(protocol.seeds):
-        figures, episode_trace = run_episode(env, policy, seed, trace=(i == 0 and scenario == protocol.trace_scenario))
-        rows.append({"policy": spec.name, "scenario": scenario, "seed": seed, "train_seed": train_seed, **figures})
+        first = i == 0 and scenario == protocol.trace_scenario and arm_seed == protocol.arm_seeds[0]
+        figures, episode_trace = run_episode(env, policy, seed, trace=first)
+        rows.append({"policy": spec.name, "scenario": scenario, "arm_seed": arm_seed, "seed": seed,
+                     "train_seed": train_seed, **figures})
         if episode_trace is not None:
-            trace = episode_trace.assign(policy=spec.name, scenario=scenario, seed=seed)
+            trace = episode_trace.assign(policy=spec.name, scenario=scenario, arm_seed=arm_seed, seed=seed)
     env.close()
     return pd.DataFrame(rows)[COLUMNS], trace
 
 
 def evaluate_policies(policies: list[PolicySpec], protocol: ReactionProtocol, jobs: int = 0,
                       progress: Callable[[int], None] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """One row per policy, scenario and seed (``COLUMNS``), and the force traces, in ``jobs`` processes."""
+    """One row per policy, scenario, arm and seed (``COLUMNS``), and the force traces, in ``jobs`` processes.
+    An agent meets only the scenario it was trained on."""
     if not policies:
         raise ValueError("policies: need at least one")
-    # Fit the trigger once, here, rather than in every worker at once.
-    gym.make(protocol.env_id, reaction=protocol.scenarios[0], **protocol.env).close()
-    tasks = [(protocol, scenario, spec) for scenario in protocol.scenarios for spec in policies]
+    for arm_seed in protocol.arm_seeds:  # fit each arm's trigger once, here, rather than in every worker at once
+        protocol.make_env(protocol.scenarios[0], arm_seed).close()
+    tasks = [(protocol, scenario, arm_seed, spec) for spec in policies for scenario in spec.scenarios(protocol.scenarios)
+             for arm_seed in protocol.arm_seeds]
+    if not tasks:
+        raise ValueError(f"policies: none is evaluated on {list(protocol.scenarios)} (agents meet only their own scenario)")
     results = parallel_map(_evaluate_one, tasks, jobs=jobs, progress=progress)  # workers die with the parent
     frame = pd.concat([r for r, _ in results], ignore_index=True)
     traces = {}
@@ -118,14 +151,25 @@ def evaluate_policies(policies: list[PolicySpec], protocol: ReactionProtocol, jo
     return frame, (pd.concat(traces.values(), ignore_index=True) if traces else pd.DataFrame())
 
 
+def score_matrix(group: pd.DataFrame, metric: str) -> np.ndarray:
+    """rliable's layout of one policy's ``metric`` in one scenario: runs (training seed x episode seed) x tasks (arms).
+    The stratified bootstrap then resamples training seeds and episodes within each arm (a baseline has one
+    training seed)."""
+    runs = group.assign(run=group["train_seed"].fillna(-1))
+    matrix = runs.pivot_table(index=["run", "seed"], columns="arm_seed", values=metric, aggfunc="first")
+    if matrix.isna().any().any():
+        raise ValueError(f"{metric}: some run lacks some arm; rliable needs every training seed and episode on every arm")
+    return matrix.to_numpy(dtype=float)
+
+
 def iqm_intervals(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """Per scenario and policy: the interquartile mean of ``metric`` over episodes and its 95 %
-    stratified-bootstrap CI (rliable)."""
+    """Per scenario and policy: the interquartile mean of ``metric`` over training seeds x episodes x arms and its
+    95 % stratified-bootstrap CI (rliable)."""
     from rliable import library, metrics
 
     rows = []
     for scenario, group in frame.groupby("scenario", sort=False):
-        scores = {policy: g[metric].to_numpy(dtype=float)[:, None] for policy, g in group.groupby("policy", sort=False)}
+        scores = {policy: score_matrix(g, metric) for policy, g in group.groupby("policy", sort=False)}
         with warnings.catch_warnings():  # arch's bootstrap warns on resamples with ties
             warnings.simplefilter("ignore")
             point, interval = library.get_interval_estimates(
@@ -137,29 +181,71 @@ def iqm_intervals(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paired_difference(frame: pd.DataFrame, scenario: str, a: str, b: str, metric: str) -> dict[str, float]:
-    """Mean over seeds of ``a - b`` in ``metric`` (each policy's episodes of a seed averaged over its
+def probability_of_improvement(frame: pd.DataFrame, scenario: str, x: str, y: str, metric: str = "return") -> dict:
+    """rliable's probability that ``x`` scores higher than ``y`` in ``metric`` (a run of one against a run of the
+    other on the same arm, averaged over arms), with its 95 % stratified-bootstrap CI."""
+    from rliable import library, metrics
+
+    sub = frame[frame["scenario"] == scenario]
+    pair = (score_matrix(sub[sub["policy"] == x], metric), score_matrix(sub[sub["policy"] == y], metric))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        point, interval = library.get_interval_estimates(
+            {"pair": pair}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]), reps=RLIABLE_RESAMPLES,
+            confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
+    return {"scenario": scenario, "x": x, "y": y, "metric": metric, "probability": float(point["pair"][0]),
+            "ci_low": float(interval["pair"][0, 0]), "ci_high": float(interval["pair"][1, 0])}
+
+
+def paired_difference(frame: pd.DataFrame, scenario: str, a: str, b: str, metric: str, role: str = "") -> dict[str, Any]:
+    """Mean over episodes (arm, seed) of ``a - b`` in ``metric`` (each policy's episode averaged over its
     training seeds), with its 95 % bootstrap CI."""
     sub = frame[frame["scenario"] == scenario]
-    per_seed = sub.groupby(["policy", "seed"])[metric].mean().unstack("policy")[[a, b]].dropna()
-    mean, low, high = mean_ci((per_seed[a] - per_seed[b]).to_numpy())
-    return {"scenario": scenario, "a": a, "b": b, "metric": metric, "mean_diff": mean, "ci_low": low, "ci_high": high,
-            "seeds": len(per_seed)}
+    per_episode = sub.groupby(["policy", "arm_seed", "seed"])[metric].mean().unstack("policy")[[a, b]].dropna()
+    mean, low, high = mean_ci((per_episode[a] - per_episode[b]).to_numpy(dtype=float))
+    return {"scenario": scenario, "role": role, "a": a, "b": b, "metric": metric, "mean_diff": mean, "ci_low": low,
+            "ci_high": high, "episodes": len(per_episode)}
+
+
+def best_baselines(frame: pd.DataFrame, scenario: str) -> dict[str, str]:
+    """The scenario's best baselines other than ``ignore``: by mean peak force (``peak``), by success (``success``)
+    and by mean return (``return``, what an agent is measured against)."""
+    sub = frame[(frame["scenario"] == scenario) & frame["policy"].isin(BASELINES) & (frame["policy"] != "ignore")]
+    means = sub.groupby("policy")[["peak_force_n", "success", "return"]].mean()
+    return {"peak": means["peak_force_n"].idxmin(), "success": means["success"].idxmax(),
+            "return": means["return"].idxmax()}
 
 
 def comparisons(frame: pd.DataFrame, agents: list[str]) -> pd.DataFrame:
-    """Per scenario: the best baseline (lowest mean peak force) against ``ignore``, and every agent against
-    the best baseline, in each of ``COMPARED``."""
+    """Per scenario, paired over episodes: the best baselines against ``ignore`` (peak force, impulse, success), and
+    every agent against the best baseline by return (return, peak force, impulse, success) and against ``stop``
+    (peak force)."""
     rows = []
     for scenario in frame["scenario"].unique():
-        sub = frame[(frame["scenario"] == scenario) & frame["policy"].isin(BASELINES)]
-        best = sub.groupby("policy")["peak_force_n"].mean().drop("ignore", errors="ignore").idxmin()
-        pairs = [(best, "ignore")] if "ignore" in set(sub["policy"]) else []
-        pairs += [(agent, best) for agent in agents]
-        for a, b in pairs:
-            for metric in COMPARED:
-                rows.append(paired_difference(frame, scenario, a, b, metric))
+        present = set(frame.loc[frame["scenario"] == scenario, "policy"])
+        best = best_baselines(frame, scenario)
+        pairs = []
+        if "ignore" in present:
+            pairs += [(best["peak"], "ignore", metric, "best baseline by peak force vs ignore")
+                      for metric in ("peak_force_n", "impulse_ns")]
+            pairs.append((best["success"], "ignore", "success", "best baseline by success vs ignore"))
+        for agent in (a for a in agents if a in present):
+            pairs += [(agent, best["return"], metric, "agent vs best baseline by return")
+                      for metric in ("return", "peak_force_n", "impulse_ns", "success")]
+            if "stop" in present:
+                pairs.append((agent, "stop", "peak_force_n", "agent vs stop"))
+        rows += [paired_difference(frame, scenario, a, b, metric, role) for a, b, metric, role in pairs]
     return pd.DataFrame(rows)
+
+
+def improvements(frame: pd.DataFrame, agents: list[str]) -> pd.DataFrame:
+    """Per scenario, each agent's probability of improvement in return over the best baseline by return."""
+    rows = []
+    for scenario in frame["scenario"].unique():
+        present = set(frame.loc[frame["scenario"] == scenario, "policy"])
+        best = best_baselines(frame, scenario)["return"]
+        rows += [probability_of_improvement(frame, scenario, agent, best) for agent in agents if agent in present]
+    return pd.DataFrame(rows, columns=["scenario", "x", "y", "metric", "probability", "ci_low", "ci_high"])
 
 
 def verdict(low: float, high: float) -> str:
@@ -168,9 +254,13 @@ def verdict(low: float, high: float) -> str:
     return "not distinguishable" if low <= 0 <= high else ("a lower" if high < 0 else "a higher")
 
 
-def summary_markdown(frame: pd.DataFrame, intervals: pd.DataFrame, paired: pd.DataFrame, notes: list[str]) -> str:
+METRIC_LABELS = {**SUMMARY_METRICS, "success": "success (share of episodes)"}
+
+
+def summary_markdown(frame: pd.DataFrame, intervals: pd.DataFrame, paired: pd.DataFrame, improved: pd.DataFrame,
+                     notes: list[str]) -> str:
     """The Markdown summary: per scenario, each policy's IQM [95 % CI] and success rate, then the paired
-    comparisons."""
+    comparisons and the agents' probabilities of improvement."""
     lines = ["# Reaction evaluation", "", *notes, ""]
     for scenario in frame["scenario"].unique():
         lines += [f"## {scenario}", "", "| policy | " + " | ".join(f"{label} IQM [95 % CI]" for label in
@@ -186,10 +276,13 @@ def summary_markdown(frame: pd.DataFrame, intervals: pd.DataFrame, paired: pd.Da
             lines.append(f"| {policy} | " + " | ".join(cells) + f" | {100 * success:.0f} % |")
         lines.append("")
         for r in paired[paired["scenario"] == scenario].itertuples():
-            label = SUMMARY_METRICS[r.metric]
+            label = METRIC_LABELS[r.metric]
+            said = verdict(r.ci_low, r.ci_high)
             lines.append(f"- {r.a} - {r.b}, {label}: {r.mean_diff:+.3g} [{r.ci_low:+.3g}, {r.ci_high:+.3g}] over "
-                         f"{r.seeds} seeds: {verdict(r.ci_low, r.ci_high)}"
-                         + (f" {label.split(' (')[0]}" if verdict(r.ci_low, r.ci_high).startswith("a ") else ""))
+                         f"{r.episodes} episodes: {said}" + (f" {label.split(' (')[0]}" if said.startswith("a ") else ""))
+        for r in improved[improved["scenario"] == scenario].itertuples():
+            lines.append(f"- P({r.x} > {r.y}) in return: {r.probability:.2f} [{r.ci_low:.2f}, {r.ci_high:.2f}]"
+                         + (" (above 0.5)" if r.ci_low > 0.5 else " (not above 0.5)"))
         lines.append("")
     return "\n".join(lines)
 

@@ -21,18 +21,18 @@ from gmmcd_env.envs.monitor import REFERENCE_CHUNK, LowCostArmEnv
 from gmmcd_env.envs.registration import ENV_IDS
 from gmmcd_env.envs.rendering import CONTACT_COLOUR
 from gmmcd_env.envs.trigger import ARM_ARGUMENTS, TRUTH, is_fitted_detector, resolve_trigger
-from gmmcd_env.sim.arm import MAX_TORQUE
+from gmmcd_env.sim.arm import MAX_TORQUE, MAX_VELOCITY
 from gmmcd_env.sim.dynamics import ArmDynamics
 from gmmcd_env.tasks.contacts import SCENARIOS, Contact, ContactSpec, ScenarioConfig, draw_contact
 
 ACTIONS = ("impedance", "torque")
 # action="impedance": the action is the velocity of the reaction's reference q_des, which the controller's own
 # law (computed torque on the nominal model, the tracking gains) holds the arm to at 500 Hz, starting from the
-# pose where the trigger fired; a zero action holds that pose. 1 rad/s per unit covers the test motion's joint
-# speeds (at most 50 deg/s = 0.87 rad/s), so retracing the path at the speed it came is reachable, while an
-# exploring agent's first actions (a few tenths) move the reference gently. The tracking gains keep the hold
-# as stiff as tracking was (they are tuned for this arm: benchmarks/controller_gains.py).
-VELOCITY_SCALE = 1.0  # rad/s of q_des per unit of action
+# pose where the trigger fired; a zero action holds that pose. Full scale is the arm's velocity limit (the
+# excitation's 180 deg/s, gmmcd_env.sim.arm.MAX_VELOCITY): a reaction can move as fast as the arm is ever driven,
+# enough to catch up with the test motion (at most 50 deg/s) after holding still, and no faster. The tracking
+# gains keep the hold as stiff as tracking was (they are tuned for this arm: benchmarks/controller_gains.py).
+VELOCITY_SCALE = MAX_VELOCITY  # rad/s of q_des per unit of action
 DEFLECTION_BOUND = np.pi  # rad, observation bound of q_des - q
 # action="torque": Nm; the offset is added to the tracking command limited to the actuators' range (+-21 Nm),
 # so an offset of up to twice that range reaches every torque the actuators can give from any command.
@@ -78,8 +78,8 @@ class ReactionEnv(LowCostArmEnv):
 
     ``Box(-1, 1, (4,))``, held for ``500 / agent_hz`` control steps; actions outside the box are clipped.
 
-    - ``action="impedance"`` (default): the velocity of the reaction's reference ``q_des``, 1 rad/s per
-      unit (``VELOCITY_SCALE``). ``q_des`` starts at the measured pose where the trigger fired and
+    - ``action="impedance"`` (default): the velocity of the reaction's reference ``q_des``, 180 deg/s (the arm's
+      velocity limit) per unit (``VELOCITY_SCALE``). ``q_des`` starts at the measured pose where the trigger fired and
       integrates the action at 500 Hz; the controller's own law, computed torque on the nominal model
       with the tracking gains, holds the arm to (``q_des``, its velocity). A zero action holds the pose
       the trigger found.

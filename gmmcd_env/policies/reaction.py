@@ -29,8 +29,9 @@ collisions: a survey on detection, isolation, and identification", IEEE T-RO 33,
 Each reacts from the trigger until the contact is over, that is until the residual (the external-torque
 estimate) has stayed below ``CONTACT_OVER_LEVEL`` on every joint for ``CONTACT_OVER_SECONDS``, then returns
 to the moving reference along a minimum-jerk blend (Flash and Hogan, "The coordination of arm movements",
-J. Neurosci. 5, 1985). It reacts again only when the trigger alarms while the residual is above the
-level: the trigger alone alarms 15-45 % of the time on a stopped or floating arm out of contact.
+J. Neurosci. 5, 1985). Returning or tracking, it reacts again when the trigger alarms while the estimate is
+above the level: the trigger alone alarms now and then on an arm out of contact, the level keeps those from
+starting a reaction.
 """
 
 from __future__ import annotations
@@ -43,18 +44,22 @@ from gmmcd_env.core.constants import CONTROL_DT, N_JOINTS
 from gmmcd_env.envs.react import ACTION_SCALE, VELOCITY_SCALE, ReactionEnv
 
 REFLEX_GAIN = 1.0  # K_R: the reflex's torque per unit residual (De Luca et al. 2006 leave it a design choice)
-# The contact is over when no joint's residual has exceeded this for this long. A joint held still carries up
-# to its breakaway friction in its residual (the paper's 0.52 Nm, spread 20 %) and the as-built arm's gravity
-# error (a few tenths of Nm): 1.5 Nm is about three times the bench static friction (ours). 0.2 s: a simple
-# reaction time (Welford, "Reaction Times", 1980), how long a person takes to let go or pull away.
-CONTACT_OVER_LEVEL = 1.5  # Nm
+# The contact is over when no joint's external-torque estimate has exceeded CONTACT_OVER_LEVEL for
+# CONTACT_OVER_SECONDS. Out of contact the estimate stays below 0.3-0.7 Nm by joint, tracking or held still
+# (its maximum over 57 s tracking and 24 s held, benchmarks/reaction_noise.py): 0.8 Nm is above every joint's.
+# 0.2 s: a simple reaction time (Welford, "Reaction Times", 1980), how long a person takes to let go or pull away.
+CONTACT_OVER_LEVEL = 0.8  # Nm
 CONTACT_OVER_SECONDS = 0.2  # s
 # The external-torque estimate the rules read: the residual low-passed at the -lp detectors' 50 ms, so that the
 # encoder's quantisation noise in the residual (spikes of 1-2 Nm on joints 1 and 2) neither ends nor drives a
 # reaction.
 ESTIMATE_TIME_CONSTANT = 0.05  # s
-RETURN_SECONDS = 0.5  # how long the return to the moving reference takes (ours)
-ADMITTANCE_DAMPING = 5.0  # Nm s/rad: a 3 Nm push (10 N at 0.3 m) yields at 0.3 rad/s (ours)
+# The return to the moving reference: a minimum-jerk blend whose peak speed relative to the reference is
+# RETURN_SPEED, no faster than the test motion's own joint speeds (at most 50 deg/s = 0.87 rad/s; a return into a
+# person still there should hit no harder than the motion would), and that takes at least RETURN_MIN_SECONDS (ours).
+RETURN_SPEED = 1.0  # rad/s
+RETURN_MIN_SECONDS = 0.2  # s
+ADMITTANCE_DAMPING = 1.0  # Nm s/rad (ours: on the hand scenario's tuning seeds 2000-2047, 0.3-2 give the same success, 1 the lowest peak force)
 FLOAT_STIFFNESS, FLOAT_DAMPING = 0.05, 0.3  # float's spring and damping, as shares of the hold's (ours)
 
 
@@ -62,22 +67,28 @@ class ReactionPolicy:
     """A baseline bound to one react env; ``predict`` follows stable-baselines3's signature.
 
     Its phases: ``react`` (from the trigger until the contact is over), ``return`` (a minimum-jerk blend
-    from where the reaction left the arm to the moving reference, ``return_seconds``), ``track`` (the
+    from where the reaction left the arm to the moving reference, at a peak speed of ``return_speed``), ``track`` (the
     tracking controller's reference). ``reactions`` counts how often it reacted in the episode.
     """
 
     name = "ignore"
 
     def __init__(self, env, level: float = CONTACT_OVER_LEVEL, over_seconds: float = CONTACT_OVER_SECONDS,
-                 return_seconds: float = RETURN_SECONDS, time_constant: float = ESTIMATE_TIME_CONSTANT):
+                 return_speed: float = RETURN_SPEED, time_constant: float = ESTIMATE_TIME_CONSTANT):
         self.env: ReactionEnv = env.unwrapped
         if not isinstance(self.env, ReactionEnv):
             raise ValueError(f"{type(self).__name__}: expected a react-task env, got {type(self.env).__name__}")
-        self.level, self.over_seconds, self.return_seconds = float(level), float(over_seconds), float(return_seconds)
+        self.level, self.over_seconds, self.return_speed = float(level), float(over_seconds), float(return_speed)
         self.time_constant = float(time_constant)
         self._phase = "track"  # until predict sees its first episode
         self.reactions = 0
         self.estimate = np.zeros(N_JOINTS)  # the external-torque estimate: the residual, low-passed
+        self.requested_reference: tuple[np.ndarray, np.ndarray] | None = None  # (q_des, qd_des) of the last action
+
+    @property
+    def phase(self) -> str:
+        """``react``, ``return`` or ``track``: what the last action did."""
+        return self._phase
 
     # --- the phases -----------------------------------------------------------------------------
     def _start_reaction(self) -> None:
@@ -111,13 +122,17 @@ class ReactionPolicy:
         if float(observation[-1]) <= 0.0:  # the time since the trigger: a new episode
             self.reactions = 0
             self._start_reaction()
-        elif self._phase == "react" and self._contact_over():
-            self._phase, self._return_start = "return", env.step_index
-            self._return_q = self._present_q()
-        elif self._phase == "return" and (env.step_index - self._return_start) * CONTROL_DT >= self.return_seconds:
+        elif self._phase == "react":
+            if self._contact_over():
+                self._phase, self._return_start = "return", env.step_index
+                self._return_q = self._present_q()
+                gap = float(np.abs(env.reference.q[env.step_index] - self._return_q).max())
+                # a minimum-jerk blend over T peaks at 1.875 gap / T
+                self._return_seconds = max(RETURN_MIN_SECONDS, 1.875 * gap / self.return_speed)
+        elif float(observation[-2]) > 0.5 and np.abs(self.estimate).max() >= self.level:
+            self._start_reaction()  # returning or tracking, alarmed again, and the estimate says it is no false alarm
+        elif self._phase == "return" and (env.step_index - self._return_start) * CONTROL_DT >= self._return_seconds:
             self._phase = "track"
-        elif self._phase == "track" and float(observation[-2]) > 0.5 and np.abs(self.estimate).max() >= self.level:
-            self._start_reaction()  # alarmed again, and the estimate says it is no false alarm
 
     def _present_q(self) -> np.ndarray:
         """Where the reference stands now: the env's reaction reference (impedance), else the measured pose."""
@@ -135,6 +150,7 @@ class ReactionPolicy:
             q_des, qd_des = self._return_reference()
         else:
             q_des, qd_des = self._tracking_reference()
+        self.requested_reference = (q_des, qd_des)
         return self._action(q_des, qd_des), state
 
     def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
@@ -148,9 +164,9 @@ class ReactionPolicy:
     def _return_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """A minimum-jerk blend from where the reaction left the reference to the moving reference."""
         k, reference = self.env.step_index, self.env.reference
-        x = min((k - self._return_start) * CONTROL_DT / self.return_seconds, 1.0)
+        x = min((k - self._return_start) * CONTROL_DT / self._return_seconds, 1.0)
         s = x**3 * (10 - 15 * x + 6 * x**2)
-        s_rate = 30 * x**2 * (1 - x) ** 2 / self.return_seconds
+        s_rate = 30 * x**2 * (1 - x) ** 2 / self._return_seconds
         return (self._return_q + s * (reference.q[k] - self._return_q),
                 s_rate * (reference.q[k] - self._return_q) + s * reference.qd[k])
 
@@ -214,27 +230,32 @@ class Reflex(ReactionPolicy):
 
 
 class Admittance(ReactionPolicy):
-    """The reference yields along the external-torque estimate (the low-passed residual) through a dead band of
-    ``dead_band`` Nm: qd_des = (r_f - band) / D per joint (the band's sign with r_f), held by the controller's law,
-    which compensates gravity."""
+    """The arm keeps to its moving reference but yields along the external-torque estimate (the low-passed residual)
+    beyond a dead band of ``dead_band`` Nm: q_des = q_ref + delta, with delta' = (r_f - band) / D per joint (the
+    band's sign with r_f), held by the controller's law, which compensates gravity. Once the contact is over, the
+    return removes delta."""
 
     name = "admittance"
 
-    def __init__(self, env, damping: float = ADMITTANCE_DAMPING, dead_band: float = 0.5, **phases: float):
+    def __init__(self, env, damping: float = ADMITTANCE_DAMPING, dead_band: float = CONTACT_OVER_LEVEL, **phases: float):
         super().__init__(env, **phases)
         self.damping, self.dead_band = float(damping), float(dead_band)
 
     def _start_reaction(self) -> None:
         super()._start_reaction()
-        self._yield_q = self._anchor_q.copy()
+        reference = self.env.reaction_reference
+        k = self.env.step_index
+        # the yield starts from where the reaction's reference stands (the trigger's pose, or a return under way)
+        self._yield = (reference[0] if reference is not None else self.env.measured_state()[0]) - self.env.reference.q[k]
 
     def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
         held = env.steps_per_action * CONTROL_DT
         r = self.estimate
         velocity = np.sign(r) * np.maximum(np.abs(r) - self.dead_band, 0.0) / self.damping
-        now = self._yield_q  # the reference now, moving at the velocity through the agent step
-        self._yield_q = now + velocity * held
-        return now, velocity
+        k, reference = env.step_index, env.reference
+        now = reference.q[k] + self._yield  # the reference now, its yield growing at the velocity through the step
+        self._yield = self._yield + velocity * held
+        return now, reference.qd[k] + velocity
 
 
 class Retract(ReactionPolicy):

@@ -23,14 +23,18 @@ def test_evaluate_reaction_quick_writes_the_table(tmp_path, monkeypatch):
     table = pd.read_csv(out / "reaction.csv")
     assert {"policy", "scenario", "seed", "peak_force_n", "impulse_ns", "contact_s", "recovery_error_rad",
             "success"} <= set(table.columns)
-    assert set(table["policy"]) == {*BASELINES, "ppo-quick"}
-    assert len(table) == 6 * 3
+    assert set(table["policy"]) == {*BASELINES, "sac-quick"}
+    assert len(table) == 7 * 3
+    assert {"arm_seed", "return", "reactions", "reactions_after_withdrawal"} <= set(table.columns)
+    improvement = pd.read_csv(out / "reaction_improvement.csv")
+    assert list(improvement["x"]) == ["sac-quick"] and 0 <= improvement["probability"].iloc[0] <= 1
     summary = (out / "summary.md").read_text()
     assert "IQM [95 % CI]" in summary and "ignore" in summary
     assert (out / "force_over_time.png").stat().st_size > 0 and (out / "reaction_iqm.png").stat().st_size > 0
 
 
 def test_iqm_intervals_are_rliables_interquartile_mean():
+    """Runs are training seeds x episode seeds, tasks are arms: the IQM is the trimmed mean over them all."""
     pytest.importorskip("rliable")
     from scipy.stats import trim_mean
 
@@ -38,7 +42,24 @@ def test_iqm_intervals_are_rliables_interquartile_mean():
 
     rng = np.random.default_rng(0)
     values = rng.exponential(10.0, 40)
-    frame = pd.DataFrame({"scenario": "hand", "policy": "p", "peak_force_n": values})
+    frame = pd.DataFrame({"scenario": "hand", "policy": "p", "peak_force_n": values, "arm_seed": np.repeat([1, 2], 20),
+                          "seed": np.tile(np.arange(20), 2), "train_seed": np.nan})
     row = iqm_intervals(frame, "peak_force_n").iloc[0]
     assert row.iqm == pytest.approx(trim_mean(values, 0.25))
     assert row.ci_low < row.iqm < row.ci_high
+
+
+def test_probability_of_improvement_counts_episodes_won():
+    """With one task and every x above every y the probability is 1; with x and y the same values, 0.5."""
+    pytest.importorskip("rliable")
+    from eval.reaction.evaluation import probability_of_improvement
+
+    seeds = np.arange(12)
+    rows = [{"scenario": "hand", "policy": "x", "arm_seed": 1, "seed": s, "train_seed": t, "return": 10.0 + s + t}
+            for s in seeds for t in (0, 1)]
+    rows += [{"scenario": "hand", "policy": "y", "arm_seed": 1, "seed": s, "train_seed": np.nan, "return": float(s) - 20}
+             for s in seeds]
+    frame = pd.DataFrame(rows)
+    assert probability_of_improvement(frame, "hand", "x", "y")["probability"] == pytest.approx(1.0)
+    same = frame[frame["policy"] == "y"].assign(policy="z")
+    assert probability_of_improvement(pd.concat([frame, same]), "hand", "z", "y")["probability"] == pytest.approx(0.5)

@@ -25,7 +25,8 @@ def test_default_react_env_passes_both_checkers():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=True)
         sb3_checker.check_env(env.unwrapped, warn=True)
-    assert env.action_space.shape == (4,) and env.observation_space.shape == (18,)
+    assert env.action_space.shape == (4,) and env.observation_space.shape == (22,)
+    assert gym.make(REACT_ENV_ID, action="torque").observation_space.shape == (18,)
 
 
 def test_react_is_deterministic_per_seed_and_episodes_end_with_their_figures():
@@ -84,7 +85,7 @@ def test_react_validates_its_arguments_and_actions():
 def test_react_works_under_make_vec():
     envs = gym.make_vec(REACT_ENV_ID, num_envs=2, vectorization_mode="sync", trigger="truth", reaction="obstacle")
     obs, _ = envs.reset(seed=0)
-    assert obs.shape == (2, 18)
+    assert obs.shape == (2, 22)
     obs, reward, *_ = envs.step(np.zeros((2, 4), np.float32))
     assert reward.shape == (2,) and np.all(np.isfinite(reward))
     envs.close()
@@ -109,7 +110,7 @@ def test_import_and_react_work_without_torch():
 
 
 def test_render_draws_the_contact_force():
-    env = make_react(reaction="clamp", render_mode="rgb_array")
+    env = make_react(reaction="clamp", render_mode="rgb_array", action="torque")  # zero offsets: it keeps squeezing
     env.reset(seed=0)
     for _ in range(20):
         *_, info = env.step(np.zeros(4))

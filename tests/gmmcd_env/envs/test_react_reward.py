@@ -9,13 +9,13 @@ from gmmcd_env.core.constants import COLLISION_THRESHOLD, CONTROL_DT
 from gmmcd_env.envs.react import FORCE_SCALE, RECOVERY_SECONDS, RewardWeights
 
 WEIGHTS = RewardWeights(force=1.5, impulse=2.0, effort=0.3, tracking=7.0)  # all different: a mixed-up weight shows
-ACTION = np.array([0.02, -0.03, 0.04, -0.01], dtype=np.float32)  # a fixed offset, small enough to keep the contact
+ACTION = np.array([0.02, -0.03, 0.04, -0.01], dtype=np.float32)  # a fixed torque offset, small enough to keep the contact
 WINDOW = 1000  # reaction_seconds = 2 s of 2 ms steps: at agent_hz = 500 each agent step is one control step
 
 
 def reaction_episode(reaction, seed):
     """The infos and rewards of one episode (trigger: the ground truth) under ACTION, and the env's reference."""
-    env = gym.make(REACT_ENV_ID, trigger="truth", agent_hz=500, reaction=reaction, reward_weights=WEIGHTS)
+    env = gym.make(REACT_ENV_ID, trigger="truth", agent_hz=500, reaction=reaction, reward_weights=WEIGHTS, action="torque")
     env.reset(seed=seed)
     infos, rewards, truncated = [], [], False
     while not truncated:
