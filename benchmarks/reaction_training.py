@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from eval.cli.main import main as gmmcd
-from eval.reaction.training import TrainingConfig, train
+from eval.reaction.training import TrainingConfig, plot_learning_curves, train
 from gmmcd_env.tasks.contacts import SCENARIOS
 
 RESIDUAL = {"obstacle": "stop", "hand": "admittance", "clamp": "float"}
@@ -58,6 +58,8 @@ def main() -> None:
     with ProcessPoolExecutor(args.jobs) as pool:
         for path, seconds in pool.map(_train, *zip(*runs)):
             print(f"trained {path} in {seconds:.0f} s", flush=True)
+    plot_learning_curves({scenario: [path for config, path in runs if config.scenario == scenario]
+                          for scenario in args.scenarios}, out / "learning_curves.png")
     agents = [a for scenario in args.scenarios for a in ("--agent", f"{args.algo}-{scenario}={out / 'agents' / scenario}")]
     gmmcd(["evaluate-reaction", "--seeds", args.eval_seeds, "--arm-seeds", *args.arm_seeds.split(), "--jobs",
            str(args.jobs), "--out", str(out / "evaluation"), "--no-progress", "--force", *agents])

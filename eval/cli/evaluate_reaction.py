@@ -103,7 +103,8 @@ def _evaluate_reaction(args: argparse.Namespace, out: Path, agents: list) -> lis
     (out / "summary.md").write_text(summary)
     files = [out / "reaction.csv", out / "summary.md", plot_intervals(intervals, out / "reaction_iqm.png")]
     if not traces.empty:
-        files.append(plot_traces(traces, out / "force_over_time.png"))
+        traces.to_csv(out / "reaction_traces.csv", index=False)
+        files += [out / "reaction_traces.csv", plot_traces(traces, frame, out / "force_over_time.png")]
     print(summary)
     return files
 

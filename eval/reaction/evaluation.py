@@ -68,7 +68,6 @@ class ReactionProtocol:
     arm_seeds: tuple[int, ...] = (0,)
     env_id: str = REACT_ENV_ID
     env: dict[str, Any] = field(default_factory=dict)  # react-task arguments but the arm (trigger, tier, ...)
-    trace_scenario: str = "hand"  # whose first episode's contact force over time is recorded for the plot
 
     def __post_init__(self) -> None:
         unknown = [s for s in self.scenarios if s not in SCENARIOS]
@@ -120,7 +119,7 @@ def _evaluate_one(protocol: ReactionProtocol, scenario: str, arm_seed: int,
     train_seed = policy.config.seed if spec.agent is not None else np.nan
     rows, trace = [], None
     for i, seed in enumerate(protocol.seeds):
-        first = i == 0 and scenario == protocol.trace_scenario and arm_seed == protocol.arm_seeds[0]
+        first = i == 0 and arm_seed == protocol.arm_seeds[0]  # each scenario's first episode, for the force plot
         figures, episode_trace = run_episode(env, policy, seed, trace=first)
         rows.append({"policy": spec.name, "scenario": scenario, "arm_seed": arm_seed, "seed": seed,
                      "train_seed": train_seed, **figures})
@@ -145,9 +144,9 @@ def evaluate_policies(policies: list[PolicySpec], protocol: ReactionProtocol, jo
     results = parallel_map(_evaluate_one, tasks, jobs=jobs, progress=progress)  # workers die with the parent
     frame = pd.concat([r for r, _ in results], ignore_index=True)
     traces = {}
-    for _, trace in results:  # one line per policy name (pooled agents: their first training seed)
+    for _, trace in results:  # one line per policy name and scenario (pooled agents: their first training seed)
         if trace is not None:
-            traces.setdefault(trace["policy"].iloc[0], trace)
+            traces.setdefault((trace["policy"].iloc[0], trace["scenario"].iloc[0]), trace)
     return frame, (pd.concat(traces.values(), ignore_index=True) if traces else pd.DataFrame())
 
 
@@ -287,21 +286,31 @@ def summary_markdown(frame: pd.DataFrame, intervals: pd.DataFrame, paired: pd.Da
     return "\n".join(lines)
 
 
-def plot_traces(traces: pd.DataFrame, path: str | Path) -> Path:
-    """Contact force over the reaction window, one line per policy, for one scenario and seed."""
+def plot_traces(traces: pd.DataFrame, frame: pd.DataFrame, path: str | Path) -> Path:
+    """Contact force over the reaction window in each scenario's first episode: ``ignore``, the best baseline by
+    return and every agent trained on the scenario (one panel per scenario)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 3.6), layout="constrained")
-    for policy, g in traces.groupby("policy", sort=False):
-        ax.plot(g["t"], g["contact_force_n"], label=policy, lw=1.4)
-    scenario, seed = traces["scenario"].iloc[0], traces["seed"].iloc[0]
-    ax.set(xlabel="time since the trigger (s)", ylabel="contact force (N)",
-           title=f"Contact force under each policy: {scenario} scenario, seed {seed}")
-    ax.legend(ncols=3, fontsize=8, frameon=False)
-    ax.grid(alpha=0.3)
+    scenarios = list(traces["scenario"].unique())
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 3.4), layout="constrained",
+                             squeeze=False)
+    for ax, scenario in zip(axes[0], scenarios):
+        sub = traces[traces["scenario"] == scenario]
+        best = best_baselines(frame, scenario)["return"]
+        shown = ["ignore", best, *(p for p in sub["policy"].unique() if p not in BASELINES)]
+        for policy in dict.fromkeys(shown):
+            g = sub[sub["policy"] == policy]
+            if not g.empty:
+                label = f"{policy} (best baseline by return)" if policy == best else policy
+                ax.plot(g["t"], g["contact_force_n"], label=label, lw=1.4)
+        ax.set(xlabel="time since the trigger (s)", ylabel="contact force (N)",
+               title=f"{scenario}: seed {sub['seed'].iloc[0]}, arm {sub['arm_seed'].iloc[0]}")
+        ax.legend(fontsize=8, frameon=False)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Contact force under the agent, the best baseline and ignore (the same contact for each)")
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return Path(path)

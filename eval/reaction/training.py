@@ -261,6 +261,30 @@ def plot_learning_curve(curve: pd.DataFrame, config: TrainingConfig, path: str |
     return Path(path)
 
 
+def plot_learning_curves(agents: dict[str, list[str | Path]], path: str | Path) -> Path:
+    """Every training seed's held-out return against agent steps, one panel per scenario (``agents``: scenario ->
+    agent directories), beside the reference baseline's return on the same seeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(agents), figsize=(4.2 * len(agents), 3.4), layout="constrained", squeeze=False)
+    for ax, (scenario, directories) in zip(axes[0], agents.items()):
+        for directory in directories:
+            config, _ = load_config(directory)
+            curve = pd.read_csv(Path(directory) / "learning_curve.csv")
+            ax.plot(curve["steps"] / 1000, curve["return_mean"], marker="o", ms=3, label=f"seed {config.seed}")
+        ax.axhline(curve["reference_return"].iloc[0], color="tab:gray", ls="--", label=curve["reference"].iloc[0])
+        ax.set(xlabel="agent steps (thousands)", ylabel="mean return on held-out seeds", title=scenario)
+        ax.grid(alpha=0.3)
+        ax.legend(frameon=False, fontsize=8)
+    fig.suptitle("Learning curves: each training seed, against its base baseline (dashed)")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
 def load_config(directory: str | Path) -> tuple[TrainingConfig, dict[str, Any]]:
     """The ``TrainingConfig`` and the whole record of an agent's ``config.json``."""
     directory = Path(directory)
