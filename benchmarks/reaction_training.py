@@ -44,6 +44,7 @@ def main() -> None:
     parser.add_argument("--residual", nargs="*", metavar="SCENARIO=BASE", default=[],
                         help="a scenario's base (default: " + ", ".join(f"{k}={v}" for k, v in RESIDUAL.items()) +
                              "); BASE 'none' learns the whole action")
+    parser.add_argument("--critic-burn-in", type=int, default=0, help="SAC agent steps that train the critic only")
     parser.add_argument("--arm-seeds", default="1 2 3", help="the evaluation's arms (training uses arm 0)")
     parser.add_argument("--eval-seeds", default="1000-1029")
     parser.add_argument("--jobs", type=int, default=2)
@@ -53,7 +54,8 @@ def main() -> None:
     bases = {**RESIDUAL, **dict(text.split("=", 1) for text in args.residual)}
     out = Path(args.out)
     runs = [(TrainingConfig(args.algo, args.timesteps, seed, scenario, env={"arm_seed": 0},
-                            residual=None if bases[scenario] == "none" else bases[scenario]),
+                            residual=None if bases[scenario] == "none" else bases[scenario],
+                            critic_burn_in=args.critic_burn_in),
              out / "agents" / scenario / f"seed-{seed}") for scenario in args.scenarios for seed in args.seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
         for path, seconds in pool.map(_train, *zip(*runs)):

@@ -24,7 +24,8 @@ def train_reaction_command(args: argparse.Namespace) -> int:
     from eval.reaction.training import TrainingConfig, train
 
     config = TrainingConfig(args.algo, args.timesteps, args.seed, args.scenario, args.env, reaction_env_arguments(args),
-                            residual=args.residual, curve_seeds=args.curve_seeds, curve_every=args.curve_every)
+                            residual=args.residual, curve_seeds=args.curve_seeds, curve_every=args.curve_every,
+                            critic_burn_in=args.critic_burn_in)
     check_output_dir(args.out, args.force)  # before the training, not after
     start = time.perf_counter()
     with output_dir(args.out, args.force) as tmp:
@@ -53,6 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--curve-seeds", type=seed_list, default=CURVE_SEEDS, metavar="A-B|A,B,...",
                    help="the learning curve's held-out episode seeds")
     p.add_argument("--curve-every", type=whole_number, default=10_000, help="agent steps between learning-curve points")
+    p.add_argument("--critic-burn-in", type=int, default=0, metavar="STEPS",
+                   help="SAC: agent steps during which only the critic learns (the actor stays as initialised)")
     p.add_argument("--scenario", choices=SCENARIOS, default="hand", help="contact scenario to train on")
     add_reaction_env_arguments(p)
     add_out_dir_arguments(p, required=True, help="directory for model.zip, normalization.npz and config.json")

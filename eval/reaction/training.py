@@ -45,7 +45,10 @@ class TrainingConfig:
     ``residual``: a baseline's name to learn a correction to, or None for the whole action;
     ``curve_every``: agent steps between the learning curve's points; ``net``: the hidden layers of the
     policy and value networks (small: the task has 22-26 inputs and 4 outputs, and the agents ship in the
-    repository).
+    repository); ``critic_burn_in``: SAC agent steps during which only the critic (and the entropy
+    coefficient) learns and the actor stays as initialised, for a residual the base policy: Silver et al.'s
+    burn-in ("Residual policy learning", 2018), so that the actor's first steps follow a critic that has
+    seen the base's returns rather than a random one.
     """
 
     algo: str = "sac"
@@ -58,10 +61,16 @@ class TrainingConfig:
     curve_seeds: tuple[int, ...] = CURVE_SEEDS
     curve_every: int = 10_000
     net: tuple[int, ...] = (64, 64)
+    critic_burn_in: int = 0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
             raise ValueError(f"algo: expected one of {ALGORITHMS}, got {self.algo!r}")
+        if isinstance(self.critic_burn_in, bool) or not isinstance(self.critic_burn_in, int) or not (
+                0 <= self.critic_burn_in <= self.timesteps):
+            raise ValueError(f"critic_burn_in: expected an integer in [0, timesteps], got {self.critic_burn_in!r}")
+        if self.critic_burn_in and self.algo != "sac":
+            raise ValueError("critic_burn_in: SAC only (PPO's critic and actor learn from the same rollouts)")
         for name in ("timesteps", "curve_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -89,7 +98,13 @@ class TrainingConfig:
 
 
 class TrainingEpisodes(gym.Wrapper):
-    """Resets episode k with seed ``first + k``: training's contacts, reproducible and disjoint from evaluation's."""
+    """Resets episode k with seed ``first + k``: training's contacts, reproducible and disjoint from evaluation's.
+
+    The end of the reaction window is the end of the task, and the agent sees the time since the trigger, so
+    for learning it is a terminal state (Pardo et al., "Time limits in reinforcement learning", ICML 2018): a
+    critic that bootstrapped past it would count tracking error beyond the window the return sums over, and
+    push its actor to track into the person. The env itself reports the window's end as a truncation.
+    """
 
     def __init__(self, env: gym.Env, first: int):
         super().__init__(env)
@@ -99,6 +114,10 @@ class TrainingEpisodes(gym.Wrapper):
         observation = self.env.reset(seed=self.first + self.episodes, options=options)
         self.episodes += 1
         return observation
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        return observation, reward, terminated or truncated, False, info
 
 
 def _baselines() -> dict:
@@ -209,9 +228,16 @@ def train(config: TrainingConfig, out: str | Path, progress: bool = True) -> Pat
 
     class Curve(base_callback):
         def _on_step(self) -> bool:
+            if self.num_timesteps == config.critic_burn_in + 1:
+                model.actor.requires_grad_(True)  # the burn-in is over: the update after this step moves the actor
             if self.num_timesteps % config.curve_every == 0 and self.num_timesteps < config.timesteps:
                 evaluate(self.num_timesteps)
             return True
+
+    if config.critic_burn_in:
+        # Without gradients the actor's optimiser leaves it as it is; its loss still back-propagates into the
+        # critic, whose gradients SAC clears before each critic update.
+        model.actor.requires_grad_(False)
 
     evaluate(0)
     model.learn(total_timesteps=config.timesteps, progress_bar=progress, callback=Curve())

@@ -44,6 +44,10 @@ def test_training_episodes_have_their_own_seeds():
     again.reset(seed=3 * TRAINING_SEED_STRIDE)
     assert first.onset == again.unwrapped.contact.spec.onset
     assert env.episodes == 2
+    terminated = truncated = False
+    while not (terminated or truncated):  # for learning, the window's end is the task's: terminal
+        _, _, terminated, truncated, _ = env.step(np.zeros(4, np.float32))
+    assert terminated and not truncated
     with pytest.raises(ValueError, match="curve_seeds"):
         TrainingConfig(curve_seeds=(TRAINING_SEED_STRIDE,))
 
@@ -62,3 +66,28 @@ def test_a_residual_agent_starts_as_its_base_and_a_short_run_stays_near_it(tmp_p
     assert curve["return_mean"].iloc[-1] >= curve["reference_return"].iloc[0] - RESIDUAL_TOLERANCE
     record = json.loads((tmp_path / "agent" / "config.json").read_text())
     assert record["residual"] == "admittance" and record["algo"] == "sac"
+
+
+def test_the_critic_burn_in_leaves_the_actor_as_initialised(tmp_path):
+    """Through a burn-in as long as the run (every update trains the critic only), the residual's correction stays exactly zero: the saved agent acts as
+    its base on every step of an episode."""
+    pytest.importorskip("stable_baselines3")
+    from eval.reaction.training import Agent, TrainingConfig, train
+    from gmmcd_env.policies.reaction import BASELINES
+
+    config = TrainingConfig("sac", 400, 0, "hand", env={"trigger": "truth"}, residual="admittance",
+                            curve_seeds=(5000,), curve_every=400, critic_burn_in=400)
+    train(config, tmp_path / "agent", progress=False)
+    agent_env, base_env = make_react(reaction="hand"), make_react(reaction="hand")
+    agent, base = Agent(tmp_path / "agent", agent_env), BASELINES["admittance"](base_env)
+    obs_agent, _ = agent_env.reset(seed=7)
+    obs_base, _ = base_env.reset(seed=7)
+    done = False
+    while not done:
+        action = agent.predict(obs_agent)[0]
+        assert np.array_equal(action, base.predict(obs_base)[0])
+        obs_agent, _, terminated, truncated, _ = agent_env.step(action)
+        obs_base, *_ = base_env.step(action)
+        done = terminated or truncated
+    with pytest.raises(ValueError, match="critic_burn_in"):
+        TrainingConfig(timesteps=100, critic_burn_in=101)
