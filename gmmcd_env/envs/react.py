@@ -3,7 +3,8 @@
 ``gym.make("gmmcd_env/LowCostArmReact-v1", reaction="hand")`` makes a ``ReactionEnv``. Each
 episode draws a contact (``gmmcd_env.tasks.contacts``) that responds to the arm, runs the arm on its
 tracking controller until the trigger fires, and then hands over: for the reaction window the agent
-adds joint-torque offsets to the controller's command at ``agent_hz``.
+moves the reference the controller holds the arm to (``action="impedance"``, the default) or adds
+joint-torque offsets to its command (``action="torque"``), at ``agent_hz``.
 """
 
 from __future__ import annotations

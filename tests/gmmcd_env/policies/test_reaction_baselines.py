@@ -160,3 +160,26 @@ def test_no_reaction_restarts_on_false_alarms_once_the_person_has_gone():
             obs, _, _, done, info = env.step(action)
     assert alarms_after > 0  # the rule is what keeps the arm from reacting to them
     assert restarts == 0
+
+
+@pytest.mark.parametrize("tied", [True, False])
+def test_float_stays_near_the_trigger_pose_once_the_press_is_gone(tied):
+    """Floating without returning (a contact-over hold longer than the window), after a short press: the damped float
+    comes to rest where the press left it, within 1 rad of the pose the trigger found; undamped and untied (gravity compensation alone, the float of
+    the literature on this arm's inaccurate model) it drifts away."""
+    env = make_react(reaction="hand", scenario_config=SHORT_PRESS)
+    gains = {} if tied else {"stiffness": 0.0, "damping": 0.0}
+    policy = BASELINES["float"](env, over_seconds=10.0, **gains)
+    obs, _ = env.reset(seed=4)
+    start = env.unwrapped.hardware.q.copy()
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        done = terminated or truncated
+    offset = float(np.abs(env.unwrapped.hardware.q - start).max())
+    speed = float(np.abs(env.unwrapped.hardware.qd).max())
+    assert not info["contact_present"]
+    if tied:  # measured: at rest (below 0.01 rad/s) 0.48-0.66 rad from it, where the press left it (seeds 4-6)
+        assert offset < 1.0 and speed < 0.05
+    else:  # measured: 1.8-2.0 rad away at the end, two of three seeds still moving at 3 rad/s
+        assert offset > 1.0
