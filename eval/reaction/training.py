@@ -228,7 +228,7 @@ def train(config: TrainingConfig, out: str | Path, progress: bool = True) -> Pat
 
     class Curve(base_callback):
         def _on_step(self) -> bool:
-            if self.num_timesteps == config.critic_burn_in + 1:
+            if config.critic_burn_in and self.num_timesteps == config.critic_burn_in + 1:
                 model.actor.requires_grad_(True)  # the burn-in is over: the update after this step moves the actor
             if self.num_timesteps % config.curve_every == 0 and self.num_timesteps < config.timesteps:
                 evaluate(self.num_timesteps)
