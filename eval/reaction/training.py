@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from eval.reaction.evaluation import run_episode
 from gmmcd_env.envs.registration import REACT_ENV_ID
 
 ALGORITHMS = ("sac", "ppo")
@@ -189,20 +190,8 @@ class _Policy:
         return (combined_action(base_action, action) if self.base is not None else action), state
 
 
-def episode_figures(env: gym.Env, policy, seed: int) -> dict[str, float]:
-    """One episode of ``policy`` on the raw react env: its return, success and peak force."""
-    observation, _ = env.reset(seed=seed)
-    total, done = 0.0, False
-    while not done:
-        action, _ = policy.predict(observation, deterministic=True)
-        observation, reward, terminated, truncated, info = env.step(action)
-        total += reward
-        done = terminated or truncated
-    return {"return": total, "success": float(info["is_success"]), "peak_force_n": info["reaction"]["peak_force_n"]}
-
-
 def _curve_point(env: gym.Env, policy, seeds: tuple[int, ...]) -> dict[str, float]:
-    rows = pd.DataFrame([episode_figures(env, policy, seed) for seed in seeds])
+    rows = pd.DataFrame([run_episode(env, policy, seed)[0] for seed in seeds])
     return {"return_mean": rows["return"].mean(), "return_std": rows["return"].std(ddof=0),
             "success": rows["success"].mean(), "peak_force_n": rows["peak_force_n"].mean()}
 

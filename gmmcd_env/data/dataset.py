@@ -11,7 +11,7 @@ import pandas as pd
 from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.core.signals import PER_JOINT, PUSH_KINDS, TARGETS
 from gmmcd_env.core.validation import check_int
-from gmmcd_env.envs.monitor import LowCostArmEnv
+from gmmcd_env.envs.monitor import LowCostArmEnv, stack_infos
 from gmmcd_env.envs.registration import ENV_ID
 
 
@@ -25,16 +25,7 @@ def record(env: gym.Env, seed: int, options: dict[str, Any] | None = None) -> di
     env.reset(seed=seed, options=options)
     if type(env) is LowCostArmEnv:  # the monitor env itself, unwrapped: its own loop, the same values
         return env.record_steps(steps)
-    first = env.step(0)[4]
-    run = {key: np.empty((steps, *np.shape(value)), dtype=np.asarray(value).dtype) for key, value in first.items()}
-    rows = [(run[key], key) for key in first]  # filled in place: stacking a list of dicts cost a fifth of collect
-    for column, key in rows:
-        column[0] = first[key]
-    for k in range(1, steps):
-        info = env.step(0)[4]
-        for column, key in rows:
-            column[k] = info[key]
-    return run
+    return stack_infos((env.step(0)[4] for _ in range(steps)), steps)
 
 
 def rollout(env: gym.Env, seed: int, episode: int = 0) -> pd.DataFrame:

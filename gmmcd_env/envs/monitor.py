@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -51,6 +52,20 @@ def resolve_pushes(pushes: bool | PushConfig | PushConfigV0, version: int) -> Pu
     if isinstance(pushes, (PushConfig, PushConfigV0)):
         return pushes
     raise ValueError(f"pushes: expected True, False, a gmmcd_env.PushConfig or a gmmcd_env.PushConfigV0, got {pushes!r}")
+
+
+def stack_infos(infos: Iterator[dict[str, Any]], steps: int) -> dict[str, np.ndarray]:
+    """The first ``steps`` info dicts of ``infos`` stacked under their keys (steps x ...), each step written into
+    arrays shaped by the first (stacking a list of dicts instead cost a fifth of ``collect``)."""
+    first = next(infos)
+    run = {key: np.empty((steps, *np.shape(v)), dtype=np.asarray(v).dtype) for key, v in first.items()}
+    rows = [(run[key], key) for key in first]
+    for column, key in rows:
+        column[0] = first[key]
+    for i, info in zip(range(1, steps), infos):
+        for column, key in rows:
+            column[i] = info[key]
+    return run
 
 
 class LowCostArmEnv(gym.Env):
@@ -349,15 +364,7 @@ class LowCostArmEnv(gym.Env):
         steps = check_int("steps", steps, minimum=1)
         if self.episode_steps is not None and self._k + steps > self.episode_steps:
             raise ValueError(f"steps: {steps} would pass the episode's end ({self.episode_steps - self._k} left)")
-        first = self._info(self._tick())
-        run = {key: np.empty((steps, *np.shape(v)), dtype=np.asarray(v).dtype) for key, v in first.items()}
-        rows = [(run[key], key) for key in first]
-        for column, key in rows:
-            column[0] = first[key]
-        for i in range(1, steps):
-            info = self._info(self._tick())
-            for column, key in rows:
-                column[i] = info[key]
+        run = stack_infos((self._info(self._tick()) for _ in range(steps)), steps)
         if not all(np.isfinite(run[key]).all() for key in ("q", "qd", "tau_cmd", "residual")):
             self._observation()  # raises the divergence error of the last, non-finite state
         return run

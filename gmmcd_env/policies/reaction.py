@@ -243,10 +243,8 @@ class Admittance(ReactionPolicy):
 
     def _start_reaction(self) -> None:
         super()._start_reaction()
-        reference = self.env.reaction_reference
-        k = self.env.step_index
         # the yield starts from where the reaction's reference stands (the trigger's pose, or a return under way)
-        self._yield = (reference[0] if reference is not None else self.env.measured_state()[0]) - self.env.reference.q[k]
+        self._yield = self._present_q() - self.env.reference.q[self.env.step_index]
 
     def reaction_reference(self, env: ReactionEnv) -> tuple[np.ndarray, np.ndarray]:
         held = env.steps_per_action * CONTROL_DT

@@ -42,6 +42,9 @@ class SensingConfig:
         check_number("SensingConfig.backlash_switch_torque", self.backlash_switch_torque, minimum=0.0)
 
 
+_NO_PLAY = np.zeros(0)  # what _read is given without play (v1: the drive simulates the rotor)
+
+
 @njit(cache=True)
 def _read(angle, torque, flank, half_play, switch_torque, resolution, inverse):  # pragma: no cover - compiled
     """The motor-side angles (the flank moved by the torque, v0: ``half_play`` not empty) and their rounded counts."""
@@ -74,12 +77,11 @@ class Encoder:
     """
 
     def __init__(self, play: list[float] | None, resolution: float, switch_torque: float = 0.05):
-        self.half_play = None if play is None else [0.5 * float(b) for b in play]
-        self._half_play = np.array(self.half_play if play is not None else [], dtype=float)
+        self.half_play = None if play is None else 0.5 * np.asarray(play, dtype=float)
         self.resolution = float(resolution)
         self._inverse = 1.0 / self.resolution if self.resolution > 0 else 0.0
         self.switch_torque = float(switch_torque)
-        self.flank = np.ones(len(self._half_play))
+        self.flank = np.ones(0 if play is None else len(play))
         self.motor_angle = np.zeros(0)
 
     def reset(self, torque) -> None:
@@ -91,7 +93,8 @@ class Encoder:
         """Encoder readings given the link angles (the motor angles if ``play`` is None) and the torques
         the gearboxes transmit."""
         self.motor_angle, counts = _read(np.asarray(q_link, dtype=float), np.asarray(torque, dtype=float), self.flank,
-                                         self._half_play, self.switch_torque, self.resolution, self._inverse)
+                                         _NO_PLAY if self.half_play is None else self.half_play, self.switch_torque,
+                                         self.resolution, self._inverse)
         return counts
 
 
