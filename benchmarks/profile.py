@@ -3,10 +3,10 @@
     python benchmarks/profile.py [--env gmmcd_env/LowCostArm-v1] [--steps 20000] [--benchmark bench-v2]
 
 Profiles with pyinstrument (a sampling profiler: no per-call overhead) and sums the time of each sampled stack into
-the innermost component it passes through, so every sample counts once, where its work was done. Prints Markdown tables: the share of
-each component in the wall time of (1) ``steps`` control steps of ``env.step``, (2) ``collect`` of the same length,
-and (3) fitting and scoring the registered detectors on the benchmark's first arm (its rollouts are simulated into a
-temporary cache first, outside the profile).
+the innermost component it passes through, so every sample counts once, where its work was done. Prints Markdown
+tables: the share of each component in the wall time of (1) ``steps`` control steps of ``env.step``, (2) ``collect``
+of the same length, and (3) fitting and scoring the registered detectors on the benchmark's first arm (its rollouts
+are simulated into a temporary cache first, outside the profile).
 """
 
 from __future__ import annotations
@@ -77,7 +77,8 @@ def component_shares(profiler: Profiler, components) -> tuple[dict[str, float], 
 
 
 def table(title: str, totals: dict[str, float], total: float, per: float | None = None, unit: str = "") -> str:
-    lines = [f"**{title}**", "", "| component | share | " + (f"{unit} |" if per else ""), "|---|---:|" + ("---:|" if per else "")]
+    lines = [f"**{title}**", "", "| component | share | " + (f"{unit} |" if per else ""),
+             "|---|---:|" + ("---:|" if per else "")]
     for label, seconds in sorted(totals.items(), key=lambda kv: -kv[1]):
         if seconds / total < 0.005:
             continue

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import importlib
 
+from detectors.adaptive import AdaptiveGMM
 from detectors.base import Detector, joint_indices, sample_scores
+from detectors.evidence import GMRCusum
 from detectors.gmm import GMMCV, GMMBic, GMMDetector, bic_elbow
+from detectors.gmr import GMRDetector
 from detectors.residual import IdentifiedFriction, NominalFriction, TotalResidual
-from detectors.smoothed import LowPassed, LowPassedGMM, LowPassedIDf, LowPassedTR
+from detectors.smoothed import LowPassed, LowPassedAdaptiveGMM, LowPassedGMM, LowPassedIDf, LowPassedTR
 
 REGISTRY: dict[str, type[Detector]] = {
     "TR": TotalResidual,
@@ -23,6 +26,9 @@ REGISTRY: dict[str, type[Detector]] = {
     "TR-lp": LowPassedTR,
     "ID-f-lp": LowPassedIDf,
     "GMM-lp": LowPassedGMM,
+    "GMR": GMRDetector,
+    "GMR-cusum": GMRCusum,
+    "GMM-lp-adapt": LowPassedAdaptiveGMM,
 }
 
 TRACKS = ("paper", "unsupervised", "supervised")
@@ -49,6 +55,7 @@ def load_detector(spec: str) -> tuple[str, Detector]:
     return class_name, cls()
 
 
-__all__ = ["GMMCV", "REGISTRY", "TRACKS", "Detector", "GMMBic", "GMMDetector", "IdentifiedFriction", "LowPassed",
-           "LowPassedGMM", "LowPassedIDf", "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow",
-           "joint_indices", "load_detector", "sample_scores"]
+__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "GMMBic", "GMMDetector", "GMRCusum",
+           "GMRDetector", "IdentifiedFriction", "LowPassed", "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf",
+           "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow", "joint_indices", "load_detector",
+           "sample_scores"]

@@ -67,6 +67,22 @@ def sample_scores(detector: Any, data: pd.DataFrame) -> np.ndarray:
     return np.asarray(detector.score(data), dtype=float)
 
 
+def sample_steps(data: pd.DataFrame, owner: str, why: str) -> np.ndarray:
+    """Each row's duration since the previous row of its episode (s; the ``episode`` column, else one episode),
+    0 at each episode's first row; a clear error naming ``owner`` and ``why`` it needs ``t`` if ``t`` is missing,
+    not finite or not increasing within an episode."""
+    if "t" not in data.columns:
+        raise ValueError(f"{owner}: data lacks the column 't' ({why})")
+    t = data["t"].to_numpy(dtype=float)
+    episode = data["episode"].to_numpy() if "episode" in data.columns else np.zeros(len(data))
+    start = np.r_[True, episode[1:] != episode[:-1]]
+    step = np.diff(t, prepend=t[:1])
+    if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
+        raise ValueError(f"{owner}: the column 't' must be finite and increase within each episode")
+    step[start] = 0.0
+    return step
+
+
 def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
     """The joints i (1-based) for which every column ``{prefix}{i}`` is present, in order."""
     found = None

@@ -20,7 +20,15 @@ import pandas as pd
 from scipy.signal import lfilter
 from sklearn.base import clone
 
-from detectors.base import CollisionInFitDataWarning, Detector, UnfittedJointsWarning, check_finite, joint_indices
+from detectors.adaptive import AdaptiveGMM
+from detectors.base import (
+    CollisionInFitDataWarning,
+    Detector,
+    UnfittedJointsWarning,
+    check_finite,
+    joint_indices,
+    sample_steps,
+)
 from detectors.gmm import GMMDetector
 from detectors.residual import IdentifiedFriction, TotalResidual
 from gmmcd_env.core.signals import DETECTOR_SIGNALS
@@ -80,6 +88,8 @@ class LowPassed(Detector):
     def reset(self) -> None:
         self._state: dict[str, np.ndarray] | None = None
         self._t: float | None = None
+        if hasattr(self, "detector_"):  # a wrapped detector with memory starts its episode too
+            self.detector_.reset()
 
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
         self._check_fitted()
@@ -99,21 +109,15 @@ class LowPassed(Detector):
         joints = joint_indices(data, self.signals) if joints is None else joints
         if len(data) == 0:
             raise ValueError(f"{name}: data has no rows")
-        if "t" not in data.columns:
-            raise ValueError(f"{name}: data lacks the column 't' (sample times set the filter)")
+        # an episode's first sample starts the filter (step 0); the gap before it is meaningless
+        step = sample_steps(data, name, "sample times set the filter")
         columns = [f"{p}{i}" for p in self.signals for i in joints]
         missing = [c for c in columns if c not in data.columns]
         if missing:
             raise ValueError(f"{name}: data lacks column(s) {missing} (fitted on joints {joints})")
-        t = data["t"].to_numpy(dtype=float)
         x = data[columns].to_numpy(dtype=float)
         check_finite(name, x, columns)  # before the filter spreads a NaN over the rest of the episode
-        episode = data["episode"].to_numpy() if "episode" in data.columns else np.zeros(len(data))
-        start = np.r_[True, episode[1:] != episode[:-1]]
-        step = np.diff(t, prepend=t[:1])
-        if not np.all(np.isfinite(t)) or np.any(step[~start] <= 0):
-            raise ValueError(f"{name}: the column 't' must be finite and increase within each episode")
-        step[start] = 0.0  # an episode's first sample starts the filter; the gap before it is meaningless
+        start = step == 0.0
         y = np.empty_like(x)
         bounds = [*np.flatnonzero(start), len(x)]
         for lo, hi in zip(bounds, bounds[1:]):
@@ -153,3 +157,9 @@ class LowPassedGMM(LowPassed):
     """GMM on low-passed velocities and residuals."""
 
     base = GMMDetector
+
+
+class LowPassedAdaptiveGMM(LowPassed):
+    """GMM-lp-adapt: GMM-lp whose mixtures follow the arm (``detectors.adaptive``)."""
+
+    base = AdaptiveGMM

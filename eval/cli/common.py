@@ -160,8 +160,8 @@ def seed_list(text: str) -> tuple[int, ...]:
             if last < first or first < 0:
                 raise ValueError
             seeds += range(first, last + 1)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seeds as A-B ranges or A,B,C lists of integers >= 0, got {text!r}")
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"expected seeds as A-B ranges or A,B,C lists of integers >= 0, got {text!r}") from err
     return tuple(dict.fromkeys(seeds))
 
 

@@ -59,7 +59,8 @@ ESTIMATE_TIME_CONSTANT = 0.05  # s
 # person still there should hit no harder than the motion would), and that takes at least RETURN_MIN_SECONDS (ours).
 RETURN_SPEED = 1.0  # rad/s
 RETURN_MIN_SECONDS = 0.2  # s
-ADMITTANCE_DAMPING = 1.0  # Nm s/rad (ours: on the hand scenario's tuning seeds 2000-2047, 0.3-2 give the same success, 1 the lowest peak force)
+# Nm s/rad (ours: on the hand scenario's tuning seeds 2000-2047, 0.3-2 give the same success, 1 the lowest peak force)
+ADMITTANCE_DAMPING = 1.0
 FLOAT_STIFFNESS, FLOAT_DAMPING = 0.05, 0.3  # float's spring and damping, as shares of the hold's (ours)
 
 

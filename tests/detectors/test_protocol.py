@@ -8,8 +8,11 @@ from sklearn.exceptions import NotFittedError
 import gmmcd_env  # noqa: F401  (registers the env id)
 from detectors import (
     REGISTRY,
+    AdaptiveGMM,
     Detector,
     GMMDetector,
+    GMRCusum,
+    GMRDetector,
     IdentifiedFriction,
     NominalFriction,
     TotalResidual,
@@ -26,6 +29,9 @@ FITTED_ATTRIBUTES = {
     "TR-lp": {"joints_", "threshold_", "detector_"},
     "ID-f-lp": {"joints_", "threshold_", "detector_"},
     "GMM-lp": {"joints_", "threshold_", "detector_"},
+    "GMR": {"joints_", "threshold_", "mixtures_", "n_components_", "bic_"},
+    "GMR-cusum": {"joints_", "threshold_", "mixtures_", "n_components_", "bic_"},
+    "GMM-lp-adapt": {"joints_", "threshold_", "detector_"},
 }
 
 
@@ -126,14 +132,20 @@ def test_predict_is_score_above_threshold(name, fitted, test_data):
     assert alarms.any()
 
 
+def assert_is_quantile(scores, threshold, q, tolerance=0.005):
+    """``threshold`` is the q-quantile of ``scores``: at most q of them below it, at least q at or below it (within
+    ``tolerance``; ties matter for a score with a point mass, as a CUSUM's zeros)."""
+    assert np.mean(scores < threshold) <= q + tolerance
+    assert np.mean(scores <= threshold) >= q - tolerance
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_default_threshold_is_fit_quantile(name, fitted, fit_data):
     """With threshold=None, fit_quantile (0.99) of the fitting data's scores lie at or below threshold_."""
     det = fitted[name]
     quantile = det.detector_.fit_quantile if name in LOW_PASSED else det.fit_quantile  # wrappers inherit it
     assert det.threshold is None and quantile == 0.99
-    share = np.mean(det.score_samples(fit_data) <= det.threshold_)
-    assert abs(share - 0.99) <= 0.005
+    assert_is_quantile(det.score_samples(fit_data), det.threshold_, 0.99)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -141,7 +153,7 @@ def test_other_fit_quantile(name):
     """fit_quantile=0.9 puts the threshold at the 90 % quantile of the fitting data's scores."""
     data = synthetic()
     det = REGISTRY[name](fit_quantile=0.9).fit(data)
-    assert abs(np.mean(det.score_samples(data) <= det.threshold_) - 0.9) <= 0.005
+    assert_is_quantile(det.score_samples(data), det.threshold_, 0.9)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -155,14 +167,61 @@ def test_explicit_threshold_is_kept(name):
 
 def score_the_old_way(det, data):
     """The score by each detector's formula as it stood before joint_scores: max_i |r_i - expected_i| / s_i,
-    -min_i log rho_i, and for a low-passed detector the wrapped one's on the smoothed data."""
+    -min_i log rho_i, and for a low-passed detector the wrapped one's on the smoothed data; for the detectors
+    that came later, their formula written out: the GMR's largest |deviation|, its CUSUM's recursion in Python."""
     if hasattr(det, "detector_"):
         return score_the_old_way(det.detector_, det._smooth(data))
     qd = data[[f"qd{j}" for j in det.joints_]].to_numpy()
     r = data[[f"r{j}" for j in det.joints_]].to_numpy()
+    if isinstance(det, AdaptiveGMM):
+        return adapting_the_slow_way(det, qd, r, np.diff(data["t"].to_numpy(), prepend=data["t"].iloc[0]))
+    if isinstance(det, GMRCusum):
+        z, dt = det.deviation(data), np.diff(data["t"].to_numpy(), prepend=data["t"].iloc[0])
+        up, down, out = np.zeros(z.shape[1]), np.zeros(z.shape[1]), []
+        for zi, step in zip(z, dt):
+            up = np.maximum(0.0, up + (zi - det.reference) * step)
+            down = np.maximum(0.0, down + (-zi - det.reference) * step)
+            out.append(max(up.max(), down.max()))
+        return np.array(out)
+    if isinstance(det, GMRDetector):
+        return np.abs(det.deviation(data)).max(axis=1)
     if isinstance(det, GMMDetector):
         return -det.log_density(qd, r).min(axis=1)
     return (np.abs(r - det._expected(qd)) / det.scale_).max(axis=1)
+
+
+def adapting_the_slow_way(det, qd, r, dt):
+    """AdaptiveGMM's scores of one episode written out in numpy: score each sample under the present mixtures,
+    then, if no joint alarms, move each component's weight, mean and second moment towards the sample by its
+    responsibility, with step dt / time_constant (online EM)."""
+    mixtures = [[{"w": w, "mu": mu.copy(), "second": cov - 1e-6 * np.eye(2) + np.outer(mu, mu)}
+                 for w, mu, cov in zip(m.weights_, m.means_, m.covariances_)] for m in det.mixtures_]
+    out = []
+    for i in range(len(qd)):
+        scores, responsibilities = [], []
+        for j, components in enumerate(mixtures):
+            x = np.array([qd[i, j], r[i, j]])
+            densities = []
+            for c in components:
+                mu = c["mu"]
+                cov = c["second"] - np.outer(mu, mu) + 1e-6 * np.eye(2)
+                d = x - mu
+                normal = np.exp(-0.5 * d @ np.linalg.solve(cov, d)) / (2 * np.pi * np.sqrt(np.linalg.det(cov)))
+                densities.append(c["w"] * normal)
+            scores.append(-np.log(sum(densities)))
+            responsibilities.append(np.array(densities) / sum(densities))
+        out.append(max(scores))
+        if max(scores) <= det.threshold_ and dt[i] > 0:
+            eta = min(1.0, dt[i] / det.time_constant)
+            for j, components in enumerate(mixtures):
+                x = np.array([qd[i, j], r[i, j]])
+                for c, g in zip(components, responsibilities[j]):
+                    moment_sum = c["w"] * c["mu"]
+                    c["second"] = (c["w"] * c["second"] + eta * (g * np.outer(x, x) - c["w"] * c["second"]))
+                    moment_sum = moment_sum + eta * (g * x - moment_sum)
+                    c["w"] = c["w"] + eta * (g - c["w"])
+                    c["mu"], c["second"] = moment_sum / c["w"], c["second"] / c["w"]
+    return np.array(out)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -174,19 +233,25 @@ def test_joint_scores_max_is_score(name, fitted, test_data):
     assert per_joint.shape == (len(test_data), len(det.joints_))
     score = det.score_samples(test_data)
     assert per_joint.max(axis=1).tobytes() == score.tobytes()
-    assert score.tobytes() == score_the_old_way(det, test_data).tobytes()
+    if name == "GMM-lp-adapt":  # compiled against numpy's linear algebra: the same to rounding
+        np.testing.assert_allclose(score, score_the_old_way(det, test_data), rtol=1e-9)
+    else:
+        assert score.tobytes() == score_the_old_way(det, test_data).tobytes()
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_joint_scores_follow_joints_order(name):
-    """Column k of joint_scores is joint joints_[k]: a huge residual on joint 4 raises only the second column."""
+    """Column k of joint_scores is joint joints_[k]: a huge residual on joint 4 raises only the second column
+    (at row 5: a CUSUM's first sample of an episode is 0 whatever it holds; an adapting mixture learns nothing
+    from a sample that alarms on any joint, so there the other joint is untouched until row 5 only)."""
     det = REGISTRY[name]().fit(synthetic(joints=[2, 4], seed=1))
     test = synthetic(joints=[2, 4], n=50, seed=2)
     before = det.joint_scores(test)
-    test.loc[0, "r4"] += 50.0
+    test.loc[5, "r4"] += 5000.0
     after = det.joint_scores(test)
-    assert after[0, 1] > before[0, 1] + 10
-    np.testing.assert_array_equal(after[:, 0], before[:, 0])
+    assert after[5, 1] > before[5, 1] + 10
+    untouched = slice(0, 6) if name == "GMM-lp-adapt" else slice(None)
+    np.testing.assert_array_equal(after[untouched, 0], before[untouched, 0])
 
 
 def test_unfitted_joint_scores_raises_not_fitted(test_data):

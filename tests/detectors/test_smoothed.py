@@ -7,6 +7,7 @@ import pytest
 import gmmcd_env  # noqa: F401  (registers the env id)
 from detectors import (
     REGISTRY,
+    AdaptiveGMM,
     LowPassed,
     TotalResidual,
 )
@@ -16,10 +17,12 @@ from tests.detectors.support import LOW_PASSED, synthetic
 
 @pytest.mark.parametrize("name", LOW_PASSED)
 def test_low_passed_detectors_are_unsupervised_wrappers(name):
-    """TR-lp, ID-f-lp, GMM-lp wrap the paper detector of the same name, on the unsupervised track."""
+    """TR-lp, ID-f-lp, GMM-lp wrap the paper detector of the same name, GMM-lp-adapt the adapting GMM, on the
+    unsupervised track."""
     det = REGISTRY[name]().fit(synthetic())
     assert REGISTRY[name].track == "unsupervised"
-    assert type(det.detector_) is REGISTRY[name.removesuffix("-lp")]
+    inner = AdaptiveGMM if name == "GMM-lp-adapt" else REGISTRY[name.removesuffix("-lp")]
+    assert type(det.detector_) is inner
 
 
 def test_low_pass_is_the_first_order_recursion():

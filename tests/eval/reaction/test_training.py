@@ -69,8 +69,8 @@ def test_a_residual_agent_starts_as_its_base_and_a_short_run_stays_near_it(tmp_p
 
 
 def test_the_critic_burn_in_leaves_the_actor_as_initialised(tmp_path):
-    """Through a burn-in as long as the run (every update trains the critic only), the residual's correction stays exactly zero: the saved agent acts as
-    its base on every step of an episode."""
+    """Through a burn-in as long as the run (every update trains the critic only), the residual's correction stays
+    exactly zero: the saved agent acts as its base on every step of an episode."""
     pytest.importorskip("stable_baselines3")
     from eval.reaction.training import Agent, TrainingConfig, train
     from gmmcd_env.policies.reaction import BASELINES

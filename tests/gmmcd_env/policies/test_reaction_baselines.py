@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gmmcd_env.core.constants import CONTROL_DT
-from gmmcd_env.envs.react import ACTION_SCALE, VELOCITY_SCALE
+from gmmcd_env.envs.react import ACTION_SCALE
 from gmmcd_env.policies.reaction import BASELINES, CONTACT_OVER_LEVEL, CONTACT_OVER_SECONDS
 from gmmcd_env.tasks.contacts import ScenarioConfig
 from tests.support.react import episode, make_react
@@ -165,8 +165,8 @@ def test_no_reaction_restarts_on_false_alarms_once_the_person_has_gone():
 @pytest.mark.parametrize("tied", [True, False])
 def test_float_stays_near_the_trigger_pose_once_the_press_is_gone(tied):
     """Floating without returning (a contact-over hold longer than the window), after a short press: the damped float
-    comes to rest where the press left it, within 1 rad of the pose the trigger found; undamped and untied (gravity compensation alone, the float of
-    the literature on this arm's inaccurate model) it drifts away."""
+    comes to rest where the press left it, within 1 rad of the pose the trigger found; undamped and untied (gravity
+    compensation alone, the float of the literature on this arm's inaccurate model) it drifts away."""
     env = make_react(reaction="hand", scenario_config=SHORT_PRESS)
     gains = {} if tied else {"stiffness": 0.0, "damping": 0.0}
     policy = BASELINES["float"](env, over_seconds=10.0, **gains)

@@ -1,0 +1,132 @@
+"""The detectors' compiled kernels: per-sample updates for the 500 Hz loop and recursions numpy cannot vectorise.
+
+Imported on first use (``import detectors`` does not load numba).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+LOG_2PI = math.log(2.0 * math.pi)
+
+
+@njit(cache=True)
+def sample_deviation(qd, r, q_mean, q_precision, q_const, r_at_q_mean, slope, cond_var, floor):  # pragma: no cover
+    """``detectors.gmr.GMRDetector.conditional``'s deviation for one sample (``qd``, ``r``: one per joint), compiled for the
+    500 Hz loop (numpy's per-call overhead on joints x K arrays costs tens of microseconds);
+    tests/detectors/test_gmr.py checks it against the offline scores."""
+    joints, components = q_mean.shape
+    z = np.empty(joints)
+    for j in range(joints):
+        peak = -np.inf
+        for k in range(components):
+            d = qd[j] - q_mean[j, k]
+            peak = max(peak, q_const[j, k] - 0.5 * q_precision[j, k] * d * d)
+        total = mean = second = 0.0
+        for k in range(components):
+            d = qd[j] - q_mean[j, k]
+            w = math.exp(q_const[j, k] - 0.5 * q_precision[j, k] * d * d - peak)
+            line = r_at_q_mean[j, k] + slope[j, k] * d
+            total += w
+            mean += w * line
+            second += w * (cond_var[j, k] + line * line)
+        mean /= total
+        var = max(second / total - mean * mean, floor[j])
+        z[j] = (r[j] - mean) / math.sqrt(var)
+    return z
+
+
+@njit(cache=True)
+def cusum_step(up, down, z, dt, reference):  # pragma: no cover - compiled; tests/detectors/test_evidence.py checks it
+    """One sample of the two-sided CUSUM: advance ``up`` and ``down`` (per joint, in place) by deviations ``z`` over
+    ``dt`` seconds; return the largest of them."""
+    best = 0.0
+    for j in range(z.shape[0]):
+        up[j] = max(0.0, up[j] + (z[j] - reference) * dt)
+        down[j] = max(0.0, down[j] + (-z[j] - reference) * dt)
+        best = max(best, up[j], down[j])
+    return best
+
+
+@njit(cache=True)
+def cusum(z, dt, reference):  # pragma: no cover - compiled; tests/detectors/test_evidence.py checks it
+    """Two-sided CUSUM of ``z`` (n x joints) over sample durations ``dt`` (n; 0 starts afresh): each joint's larger
+    statistic of the two signs at each sample (n x joints)."""
+    n, joints = z.shape
+    up, down = np.zeros(joints), np.zeros(joints)
+    out = np.empty((n, joints))
+    for i in range(n):
+        if dt[i] == 0.0:
+            up[:] = 0.0
+            down[:] = 0.0
+        cusum_step(up, down, z[i], dt[i], reference)
+        for j in range(joints):
+            out[i, j] = max(up[j], down[j])
+    return out
+
+
+@njit(cache=True)
+def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):  # pragma: no cover
+    """-log rho of each sample and joint (n x joints) of one episode under per-joint 2-D mixtures that follow the
+    data: after each sample whose largest score over joints is at or below ``gate``, an online EM step (Cappe and
+    Moulines, J. R. Stat. Soc. B 71(3), 2009) with step dt / ``time_constant`` moves each component's sufficient
+    statistics ``stats`` (joints x K x 6: weight, weighted mean (2), weighted second moment (3)) towards the
+    sample, by its responsibility, and ``packed`` (joints x K x 6: m0, m1, u00, u01, u11, const as ``GMMDetector._pack``
+    stores them) follows. Both advance in place; ``reg`` is added to the variances (scikit-learn's reg_covar).
+    tests/detectors/test_adaptive.py checks it."""
+    n, joints = qd.shape
+    components = packed.shape[1]
+    out = np.empty((n, joints))
+    lp = np.empty((joints, components))
+    log_rho = np.empty(joints)
+    for i in range(n):
+        worst = -np.inf
+        for j in range(joints):
+            peak = -np.inf
+            for k in range(components):
+                d0 = qd[i, j] - packed[j, k, 0]
+                d1 = r[i, j] - packed[j, k, 1]
+                y0 = d0 * packed[j, k, 2]
+                y1 = d0 * packed[j, k, 3] + d1 * packed[j, k, 4]
+                lp[j, k] = packed[j, k, 5] - (y0 * y0 + y1 * y1)
+                peak = max(peak, lp[j, k])
+            total = 0.0
+            for k in range(components):
+                total += math.exp(lp[j, k] - peak)
+            log_rho[j] = peak + math.log(total)
+            out[i, j] = -log_rho[j]
+            worst = max(worst, -log_rho[j])
+        if worst > gate or dt[i] <= 0.0:
+            continue
+        eta = min(1.0, dt[i] / time_constant)
+        for j in range(joints):
+            for k in range(components):
+                s = stats[j, k]
+                g = math.exp(lp[j, k] - log_rho[j])
+                x0, x1 = qd[i, j], r[i, j]
+                s[0] += eta * (g - s[0])
+                s[1] += eta * (g * x0 - s[1])
+                s[2] += eta * (g * x1 - s[2])
+                s[3] += eta * (g * x0 * x0 - s[3])
+                s[4] += eta * (g * x0 * x1 - s[4])
+                s[5] += eta * (g * x1 * x1 - s[5])
+                if s[0] <= 1e-300:
+                    continue
+                w = s[0]
+                mu0, mu1 = s[1] / w, s[2] / w
+                a = s[3] / w - mu0 * mu0 + reg
+                b = s[4] / w - mu0 * mu1
+                c = s[5] / w - mu1 * mu1 + reg
+                l00 = math.sqrt(a)
+                l10 = b / l00
+                l11 = math.sqrt(max(c - l10 * l10, reg))
+                u00, u01, u11 = 1.0 / l00, -l10 / (l00 * l11), 1.0 / l11
+                half = 1.0 / math.sqrt(2.0)
+                p = packed[j, k]
+                p[0], p[1] = mu0, mu1
+                p[2], p[3], p[4] = u00 * half, u01 * half, u11 * half
+                p[5] = math.log(w) - LOG_2PI + math.log(u00) + math.log(u11)
+    return out
