@@ -112,13 +112,10 @@ def main() -> None:
     table = []
     for name in DETECTORS:
         part = frame[frame.detector == name]
-        row = {"detector": name}
         for metric, label in metrics.items():
             medians = part.groupby("condition")[metric].median()
-            row[f"{label} before"] = round(medians["before"], 2)
-            row[f"{label} after"] = round(medians["after"], 2)
-            row[f"{label} after - before"] = paired(part, metric)
-        table.append(row)
+            table.append({"detector": name, "measure": label, "before": round(medians["before"], 2),
+                          "after": round(medians["after"], 2), "after - before": paired(part, metric)})
     text = (f"Wear (friction x{WORN_FRICTION}) on bench-v2's first {args.arms} arms, {args.seconds:g} s test runs; "
             "threshold at 90 % TP before the change, kept after it; medians over arms, paired differences with "
             "95 % bootstrap CIs over arms.\n\n" + pd.DataFrame(table).to_markdown(index=False) + "\n")

@@ -18,7 +18,7 @@ from dataclasses import replace
 import pandas as pd
 
 from detectors import GMRCusum, GMRDetector, LowPassedGMM
-from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.rollouts import arm_frames
 from eval.bench.specs import BENCHMARKS
 from eval.cache_dirs import rollout_cache
 from eval.cli.common import seed_list
@@ -32,13 +32,10 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=0)
     args = parser.parse_args()
     spec = replace(BENCHMARKS["bench-v2"], arm_seeds=tuple(args.arms), tier_arms=())
-    arms = spec.arms()
-    paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
     detectors = {"GMM-lp": LowPassedGMM(), "GMR": GMRDetector(),
                  **{f"GMR-cusum k={k:g}": GMRCusum(reference=k) for k in args.references}}
     rows = []
-    for arm in arms:
-        fit, test = load(arm.fit, paths), load(arm.test, paths)
+    for arm, fit, test in arm_frames(spec.arms(), rollout_cache(), args.jobs):
         for name, detector in detectors.items():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

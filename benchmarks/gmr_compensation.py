@@ -20,7 +20,7 @@ import pandas as pd
 from scipy.stats import bootstrap
 
 from detectors import GMRDetector
-from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.rollouts import arm_frames
 from eval.bench.specs import BENCHMARKS
 from eval.cache_dirs import rollout_cache
 
@@ -35,10 +35,8 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=0)
     args = parser.parse_args()
     arms = BENCHMARKS["bench-v2"].with_arms(args.arms).arms()
-    paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
     rows = []
-    for arm in arms:
-        fit, test = load(arm.fit, paths), load(arm.test, paths)
+    for arm, fit, test in arm_frames(arms, rollout_cache(), args.jobs):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             gmr = GMRDetector().fit(fit)

@@ -14,13 +14,13 @@ from __future__ import annotations
 import hashlib
 import json
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pandas as pd
 import pyarrow.parquet
 
-from eval.bench.specs import Run
+from eval.bench.specs import ArmRuns, Run
 from eval.parallel import parallel_map
 from gmmcd_env.data.dataset import collect
 from gmmcd_env.envs.arguments import resolved_arguments
@@ -88,6 +88,14 @@ def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0, progress: Calla
             missing.append(run)
     parallel_map(_simulate, [(run, paths[run]) for run in missing], jobs, backend, progress)
     return paths
+
+
+def arm_frames(arms: list[ArmRuns], cache: Path,
+               jobs: int = 0) -> Iterator[tuple[ArmRuns, pd.DataFrame, pd.DataFrame]]:
+    """(arm, fitting data, test data) of each of ``arms``, simulating the rollouts missing from ``cache`` first."""
+    paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], cache, jobs)
+    for arm in arms:
+        yield arm, load(arm.fit, paths), load(arm.test, paths)
 
 
 def load(runs: tuple[Run, ...], paths: dict[Run, Path]) -> pd.DataFrame:

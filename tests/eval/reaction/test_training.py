@@ -9,10 +9,11 @@ import pytest
 from tests.support.react import make_react
 
 # A residual agent's mean return may dip below its base's after a short run by at most this much. Measured
-# (benchmarks/residual_tolerance.py, 2026-12-16): 300-step SAC residuals on admittance, hand, trigger "truth", training
-# seeds 0-4, ended -0.007, +0.101, +0.027, +0.025 and +0.077 from the base on the curve's three episodes (base about -2);
-# the tolerance is three times the worst dip.
-RESIDUAL_TOLERANCE = 0.02
+# (benchmarks/residual_tolerance.py): 300-step SAC residuals on admittance, hand, trigger "truth", on the curve's three
+# episodes (base about -3). On 2026-12-16's machine training seeds 0-4 ended -0.007, +0.101, +0.027, +0.025 and +0.077
+# from the base; on 2026-12-18's (AMD EPYC, AVX2; rollouts' last bits depend on the CPU) seeds 0-7 ended -0.054,
+# -0.023, -0.007, -0.001, -0.041, -0.008, -0.027 and -0.004. The tolerance is three times the worst dip over both.
+RESIDUAL_TOLERANCE = 0.16
 
 
 def test_whole_action_training_smoke_and_saved_agent_acts(tmp_path):

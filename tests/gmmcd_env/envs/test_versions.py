@@ -33,6 +33,11 @@ def test_v0_reproduces_its_old_rollouts():
 
     Seed 60's episode has a press on the end effector (a world-frame direction) and an unobservable hit on
     link 1 (a link-frame direction), so both of v0's push paths are in it.
+
+    A rollout's last bits depend on the CPU (numpy's SIMD and OpenBLAS kernels are picked at run time, and the
+    encoders and the excitation's optimiser amplify them), so the file is of the machine type CI runs on: it was
+    last written on 2026-12-18 on an AMD EPYC (AVX2), where that checkout and this one agree to the bit. On
+    another CPU type, rerun the lines above in that checkout first.
     """
     reference = pd.read_parquet(DATA / "v0_reference.parquet")
     test = gmmcd_env.collect(episodes=1, seed=60, episode_seconds=4.0, arm_seed=1, env_id=ENV_ID_V0)

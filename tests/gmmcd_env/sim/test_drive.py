@@ -220,10 +220,12 @@ def test_stiction_mutation_is_caught(monkeypatch):
 
 @pytest.fixture(scope="module")
 def excitation_runs():
-    """6 s of the excitation on the low-cost arm of v1 and of v0: (info arrays, env)."""
+    """12 s of the excitation on the low-cost arm of v1 and of v0: (info arrays, env). The excitation's coefficients
+    come from an optimiser whose last bits depend on the CPU, and joint 4 crosses its play only 7 times in the
+    first 6 s on some machines: 12 s give every joint more than 10 crossings."""
     runs = {}
     for env_id in (gmmcd_env.ENV_ID, gmmcd_env.ENV_ID_V0):
-        env = gym.make(env_id, trajectory="excitation", pushes=False, episode_seconds=6.0)
+        env = gym.make(env_id, trajectory="excitation", pushes=False, episode_seconds=12.0)
         runs[env_id] = (record(env, 0), env.unwrapped)
         env.close()
     return runs

@@ -353,7 +353,8 @@ def test_invalid_push_config_field(config, kwargs, field):
 
 
 def test_push_config_v0_draws_what_v0_drew():
-    """sample_pushes with PushConfigV0 gives, field for field, the schedules the pre-v1 simulator drew.
+    """sample_pushes with PushConfigV0 gives, field for field, the schedules the pre-v1 simulator drew (the
+    vectors to rounding: their normalisation's last bits depend on the CPU's BLAS kernel).
 
     tests/data/v0_pushes.json was written from commit 7079afcd69465eed25c8567d0ae8fdd4274af882 (the last
     change to gmmcd_env/ before v1) by, in that checkout:
@@ -368,4 +369,8 @@ def test_push_config_v0_draws_what_v0_drew():
             fields = asdict(push)
             assert fields.pop("in_link_frame") == (not old["observable"])  # v0: world directions when observable
             assert not fields.pop("follows_link")  # v0: directions fixed in the world at onset
-            assert {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in fields.items()} == old
+            vectors = {k for k, v in fields.items() if isinstance(v, np.ndarray)}
+            assert {k: v for k, v in fields.items() if k not in vectors} == {k: v for k, v in old.items()
+                                                                             if k not in vectors}
+            for k in vectors:  # unit vectors to the last bits (np.linalg.norm's BLAS kernel depends on the CPU)
+                np.testing.assert_allclose(fields[k], old[k], rtol=1e-13, atol=1e-15)

@@ -1,6 +1,6 @@
 """Where the time goes: a control step of the env, a rollout for ``collect``, and one arm's fitting and scoring.
 
-    python benchmarks/profile.py [--env gmmcd_env/LowCostArm-v1] [--steps 20000] [--benchmark bench-v2]
+    python benchmarks/profile_steps.py [--env gmmcd_env/LowCostArm-v1] [--steps 20000] [--benchmark bench-v2]
 
 Profiles with pyinstrument (a sampling profiler: no per-call overhead) and sums the time of each sampled stack into
 the innermost component it passes through, so every sample counts once, where its work was done. Prints Markdown
