@@ -145,8 +145,10 @@ def plot_roc(result: LeaderboardResult, name: str, path: Path) -> None:
 def plot_all(result: LeaderboardResult, names: list[str], path: Path) -> None:
     fig = Figure(figsize=(5.5, 5))
     ax = fig.subplots()
-    for name in names:
-        ax.plot(mean_roc(result, name), TPR_GRID, lw=1.8, label=name)
+    # matplotlib's default cycle has 10 colours and the registry more rows: past ten, the colours come round
+    # again dashed, so that no two curves look alike
+    for k, name in enumerate(names):
+        ax.plot(mean_roc(result, name), TPR_GRID, lw=1.8, label=name, color=f"C{k % 10}", ls="-" if k < 10 else "--")
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
     ax.plot([0, 1], [0, 1], color="0.8", lw=0.8)
     ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)",
@@ -210,8 +212,10 @@ def html_report(result: LeaderboardResult, table: pd.DataFrame, images: dict[str
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>gmmcd leaderboard</title><style>",
         "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}",
-        "table{border-collapse:collapse;margin:1em 0;font-size:14px}td,th{padding:.25em .6em;"
-        "border-bottom:1px solid #ddd;text-align:right;white-space:nowrap}th{background:#f3f3f3}img{max-width:48%;margin:.3em}"
+        # headers wrap (the leaderboard has 14 columns), cells do not: the table stays within the page
+        "table{border-collapse:collapse;margin:1em 0;font-size:13px}td,th{padding:.25em .5em;"
+        "border-bottom:1px solid #ddd;text-align:right}td{white-space:nowrap}"
+        "th{background:#f3f3f3;vertical-align:bottom}img{max-width:48%;margin:.3em}"
         "img.wide{max-width:100%}.warn{background:#fff3cd;padding:.5em 1em}</style></head><body>",
         f"<h1>gmmcd leaderboard: {html.escape(result.name)}</h1>",
         f"<p>{html.escape(result.description)}.</p>",
