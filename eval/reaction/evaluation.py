@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from eval.parallel import parallel_map
+from eval.reaction.episodes import run_episode
 from eval.stats import CONFIDENCE, mean_ci
 from gmmcd_env.envs.registration import REACT_ENV_ID
 from gmmcd_env.policies.reaction import BASELINES
@@ -82,30 +83,6 @@ class ReactionProtocol:
 
     def make_env(self, scenario: str, arm_seed: int) -> gym.Env:
         return gym.make(self.env_id, reaction=scenario, arm_seed=arm_seed, **self.env)
-
-
-def run_episode(env: gym.Env, policy, seed: int, trace: bool = False) -> tuple[dict[str, Any], pd.DataFrame | None]:
-    """One reaction episode: its figures (``COLUMNS`` less the labels) and optionally its force trace. A
-    baseline's reactions are counted, and those it starts after the person has withdrawn: false alarms."""
-    obs, info = env.reset(seed=seed)
-    total, rows, done, late_reactions = 0.0, [], False, 0
-    counts = hasattr(policy, "reactions")
-    if trace:
-        rows.append((0.0, info["contact_force"]))
-    while not done:
-        before = policy.reactions if counts else 0
-        action, _ = policy.predict(obs, deterministic=True)
-        if counts and policy.reactions > before and not info["contact_present"]:
-            late_reactions += 1
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += reward
-        done = terminated or truncated
-        if trace:
-            rows.append((info["time_since_trigger"], info["contact_force"]))
-    figures = {**info["reaction"], "success": bool(info["is_success"]), "return": total,
-               "reactions": policy.reactions if counts else np.nan,
-               "reactions_after_withdrawal": late_reactions if counts else np.nan}
-    return figures, (pd.DataFrame(rows, columns=["t", "contact_force_n"]) if trace else None)
 
 
 def _evaluate_one(protocol: ReactionProtocol, scenario: str, arm_seed: int,

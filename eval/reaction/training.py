@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from eval.reaction.evaluation import run_episode
+from eval.reaction.episodes import run_episode
 from gmmcd_env.envs.registration import REACT_ENV_ID
 
 ALGORITHMS = ("sac", "ppo")
