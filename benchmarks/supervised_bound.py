@@ -22,31 +22,22 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.signal import lfilter
 from scipy.stats import bootstrap
 from sklearn.ensemble import HistGradientBoostingClassifier
 
+from detectors.base import sample_steps
+from detectors.smoothed import low_pass
 from eval.bench.rollouts import arm_frames
 from eval.bench.specs import BENCHMARKS
 from eval.cache_dirs import rollout_cache
 from eval.cli.common import seed_list
 from eval.scoring.attribution import observable
 from eval.scoring.metrics import TARGET_TP, roc
-from gmmcd_env.core.constants import CONTROL_DT, N_JOINTS
+from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.core.durations import sample_durations
 
 TIME_CONSTANTS = (0.01, 0.05)  # s: the low-passes of the residual among the features
 MAX_TRAINING_ROWS = 200_000
-
-
-def low_passed(x: np.ndarray, episode: np.ndarray, tau: float) -> np.ndarray:
-    """First-order low-pass of ``x`` (rows) at time constant ``tau``, restarted at each episode (500 Hz rows)."""
-    a = float(np.exp(-CONTROL_DT / tau))
-    out = np.empty_like(x)
-    starts = [*np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]]), len(x)]
-    for lo, hi in zip(starts, starts[1:]):
-        out[lo:hi] = lfilter([1 - a], [1, -a], x[lo:hi], axis=0, zi=a * x[lo:lo + 1])[0]
-    return out
 
 
 def features(fit: pd.DataFrame, test: pd.DataFrame) -> np.ndarray:
@@ -54,9 +45,9 @@ def features(fit: pd.DataFrame, test: pd.DataFrame) -> np.ndarray:
     joints = range(1, N_JOINTS + 1)
     spread = np.array([fit[f"r{j}"].std() for j in joints])
     r = test[[f"r{j}" for j in joints]].to_numpy() / spread
-    episode = test["episode"].to_numpy()
+    step = sample_steps(test, "supervised bound", "sample times set the filter")
     return np.column_stack([test[[f"qd{j}" for j in joints]].to_numpy(), r,
-                            *(low_passed(r, episode, tau) for tau in TIME_CONSTANTS)])
+                            *(low_pass(r, step, tau) for tau in TIME_CONSTANTS)])
 
 
 def labelled(fit: pd.DataFrame, test: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

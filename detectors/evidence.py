@@ -69,15 +69,15 @@ class GMRCusum(GMRDetector):
         self._check_fitted()
         self._check_frame(data)
         x = self._arrays(data)
-        steps = sample_steps(data, type(self).__name__, "evidence accumulates over time")
+        return self._cusum(x, sample_steps(data, type(self).__name__, "evidence accumulates over time"))
+
+    def _joint_scores(self, x: dict[str, np.ndarray]) -> np.ndarray:  # the fit data's, for the threshold's quantile
+        return self._cusum(x, self._steps)
+
+    def _cusum(self, x: dict[str, np.ndarray], steps: np.ndarray) -> np.ndarray:
         from detectors.kernels import cusum  # numba, loaded on first use
 
         return cusum(self._deviation(x["qd"], x["r"]), steps, float(self.reference))
-
-    def _joint_scores(self, x: dict[str, np.ndarray]) -> np.ndarray:  # the fit data's, for the threshold's quantile
-        from detectors.kernels import cusum
-
-        return cusum(self._deviation(x["qd"], x["r"]), self._steps, float(self.reference))
 
     def reset(self) -> None:
         self._up = self._down = None

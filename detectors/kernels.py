@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 LOG_2PI = math.log(2.0 * math.pi)
+HALF_SQRT = 1.0 / math.sqrt(2.0)  # GMMDetector._pack stores the Cholesky factors over sqrt(2)
 
 
 @njit(cache=True)
@@ -103,10 +104,10 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
             continue
         eta = min(1.0, dt[i] / time_constant)
         for j in range(joints):
+            x0, x1 = qd[i, j], r[i, j]
             for k in range(components):
                 s = stats[j, k]
                 g = math.exp(lp[j, k] - log_rho[j])
-                x0, x1 = qd[i, j], r[i, j]
                 s[0] += eta * (g - s[0])
                 s[1] += eta * (g * x0 - s[1])
                 s[2] += eta * (g * x1 - s[2])
@@ -124,9 +125,8 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
                 l10 = b / l00
                 l11 = math.sqrt(max(c - l10 * l10, reg))
                 u00, u01, u11 = 1.0 / l00, -l10 / (l00 * l11), 1.0 / l11
-                half = 1.0 / math.sqrt(2.0)
                 p = packed[j, k]
                 p[0], p[1] = mu0, mu1
-                p[2], p[3], p[4] = u00 * half, u01 * half, u11 * half
+                p[2], p[3], p[4] = u00 * HALF_SQRT, u01 * HALF_SQRT, u11 * HALF_SQRT
                 p[5] = math.log(w) - LOG_2PI + math.log(u00) + math.log(u11)
     return out

@@ -35,6 +35,31 @@ from gmmcd_env.core.signals import DETECTOR_SIGNALS
 from gmmcd_env.core.validation import check_number
 
 
+def low_pass(x: np.ndarray, step: np.ndarray, time_constant: float) -> np.ndarray:
+    """Rows of ``x`` through the causal first-order low-pass of ``time_constant`` seconds, started afresh at each
+    episode; ``step``: each row's duration since the one before, 0 at an episode's first row (``sample_steps``)."""
+    y = np.empty_like(x)
+    bounds = [*np.flatnonzero(step == 0.0), len(x)]
+    for lo, hi in zip(bounds, bounds[1:]):
+        y[lo:hi] = _episode_low_pass(x[lo:hi], step[lo + 1 : hi], time_constant)
+    return y
+
+
+def _episode_low_pass(x: np.ndarray, steps: np.ndarray, time_constant: float) -> np.ndarray:
+    """One episode's samples (rows) filtered, given the time steps between them."""
+    if len(steps) == 0 or np.ptp(steps) <= 1e-9 * steps.mean():  # evenly sampled: scipy's lfilter
+        a = float(np.exp(-steps.mean() / time_constant)) if len(steps) else 0.0
+        return lfilter([1.0 - a], [1.0, -a], x, axis=0, zi=a * x[:1])[0]
+    # uneven sampling needs a coefficient per sample, which lfilter cannot take: the recursion is
+    # written out (about 3 us per sample)
+    a = np.exp(-steps / time_constant)
+    y = np.empty_like(x)
+    y[0] = x[0]
+    for k in range(1, len(x)):
+        y[k] = a[k - 1] * y[k - 1] + (1.0 - a[k - 1]) * x[k]
+    return y
+
+
 class LowPassed(Detector):
     """The wrapped ``detector`` (default: a fresh ``base``) fitted on and applied to low-passed
     copies of its signals."""
@@ -117,28 +142,9 @@ class LowPassed(Detector):
             raise ValueError(f"{name}: data lacks column(s) {missing} (fitted on joints {joints})")
         x = data[columns].to_numpy(dtype=float)
         check_finite(name, x, columns)  # before the filter spreads a NaN over the rest of the episode
-        start = step == 0.0
-        y = np.empty_like(x)
-        bounds = [*np.flatnonzero(start), len(x)]
-        for lo, hi in zip(bounds, bounds[1:]):
-            y[lo:hi] = self._filter(x[lo:hi], step[lo + 1 : hi])
         out = data.copy()
-        out[columns] = y
+        out[columns] = low_pass(x, step, self.time_constant)
         return out
-
-    def _filter(self, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """One episode's samples (rows) filtered, given the time steps between them."""
-        if len(steps) == 0 or np.ptp(steps) <= 1e-9 * steps.mean():  # evenly sampled: scipy's lfilter
-            a = float(np.exp(-steps.mean() / self.time_constant)) if len(steps) else 0.0
-            return lfilter([1.0 - a], [1.0, -a], x, axis=0, zi=a * x[:1])[0]
-        # uneven sampling needs a coefficient per sample, which lfilter cannot take: the recursion is
-        # written out (about 3 us per sample)
-        a = np.exp(-steps / self.time_constant)
-        y = np.empty_like(x)
-        y[0] = x[0]
-        for k in range(1, len(x)):
-            y[k] = a[k - 1] * y[k - 1] + (1.0 - a[k - 1]) * x[k]
-        return y
 
 
 class LowPassedTR(LowPassed):
