@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from collections.abc import Hashable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -156,6 +157,12 @@ class Detector(BaseEstimator):
     def predict(self, data: pd.DataFrame) -> np.ndarray:
         """The alarm of every row: score above ``threshold_``."""
         return self.score_samples(data) > self.threshold_
+
+    def shared_fits(self) -> Hashable | None:
+        """What this detector fits that others may fit too (``detectors.mixture_cache`` serves the repeats within
+        a process), or None if nothing: the leaderboard evaluates an arm's detectors with equal keys in one
+        process. A key only places work; any two detectors give the same results wherever they run."""
+        return None
 
     # --- online ------------------------------------------------------------------------------
     def reset(self) -> None:

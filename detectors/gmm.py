@@ -35,6 +35,7 @@ upper-triangular Cholesky factor of the precision (scikit-learn's ``precisions_c
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from typing import Any
 
 import numpy as np
@@ -116,6 +117,11 @@ class GMMDetector(Detector):
             self._fit_mixtures(x)
         self.n_components_ = [m.n_components for m in self.mixtures_]
         self._pack()
+
+    def shared_fits(self) -> Hashable:
+        """The candidate mixtures of every joint's (qd_i, r_i): the same for each rule and for the detectors built on
+        them (GMR, its CUSUM, the adapting GMM)."""
+        return ("mixtures of (qd, r)", self.max_components, self.n_components, self.max_samples, self.random_state)
 
     def _check_params(self) -> None:
         if self.n_components is None and not (isinstance(self.max_components, int) and self.max_components >= 1):

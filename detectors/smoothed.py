@@ -13,6 +13,7 @@ and uneven sampling work. The default 50 ms is a quarter of the shortest push of
 from __future__ import annotations
 
 import warnings
+from collections.abc import Hashable
 from typing import Any
 
 import numpy as np
@@ -91,6 +92,12 @@ class LowPassed(Detector):
         self._keys = [DETECTOR_SIGNALS[p] for p in inner.signals]
         self.reset()
         return self
+
+    def shared_fits(self) -> Hashable | None:
+        """The wrapped detector's fits, made on low-passed signals (shared with another wrapper of the same
+        time constant only)."""
+        inner = (self.detector or self.base()).shared_fits()
+        return None if inner is None else ("low-passed", self.time_constant, inner)
 
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:
         """The wrapped detector's scores of the low-passed ``data``."""

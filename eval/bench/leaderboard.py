@@ -10,8 +10,9 @@ detector is scored on the same arms, so pairs are compared by their paired diffe
 from __future__ import annotations
 
 import hashlib
+import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -29,6 +30,9 @@ from eval.scoring.fingerprint import scoring_digest
 from gmmcd_env.utils.files import read_checksummed_pickle, write_checksummed_pickle
 
 MIN_ARMS_TO_RANK = 8  # below this many arms the table says it cannot rank (see eval/bench/specs.py)
+# Fewer arms to evaluate than this many per worker: each arm's detectors are split into jobs (evaluation_groups).
+# With 3 arms on 2 workers (the quick benchmark) whole arms leave one worker idle for the third arm's fits.
+ARMS_PER_WORKER_TO_SPLIT = 2
 
 
 def spread(values: pd.Series) -> float:
@@ -196,6 +200,22 @@ def _write_evaluation(path: Path, evaluation: Evaluation) -> None:
     write_checksummed_pickle(path, evaluation)
 
 
+def evaluation_groups(detectors: Sequence[tuple]) -> list[list[tuple]]:
+    """One arm's (name, detector, ...) items in groups, each one job: those whose ``shared_fits`` keys are equal
+    together, so that the mixture cache serves their common fits in one process; those that share nothing
+    (no key) with the group of fewest detectors. Grouping places work only: every evaluation is the same."""
+    groups: dict[Hashable, list[tuple]] = {}
+    alone = []
+    for item in detectors:
+        key = getattr(item[1], "shared_fits", lambda: None)()
+        (alone if key is None else groups.setdefault(key, [])).append(item)
+    parts = list(groups.values())
+    if not parts:
+        return [alone]
+    min(parts, key=len).extend(alone)
+    return parts
+
+
 def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tuple[str, object, Path | None]],
                   headline: str = "all") -> list[Evaluation]:
     """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers."""
@@ -235,9 +255,14 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
             else:
                 missing.append((name, detector, path))
         if missing:
-            todo.append((arm, paths, missing, spec.headline))
-    with tqdm(total=len(todo), desc=f"arms x {len(detectors)} detectors", disable=not progress, leave=False) as bar:
-        for (arm, *_), arm_evaluations in zip(todo, parallel_map(_evaluate_arm, todo, jobs, backend, bar.update)):
+            todo.append((arm, missing))
+    # Few arms for the workers: each arm's detectors in groups of their own (see evaluation_groups), so that no
+    # worker waits idle while another fits a whole arm; many arms: one job per arm, which loads its data once.
+    split = len(todo) < ARMS_PER_WORKER_TO_SPLIT * (jobs or os.cpu_count() or 1)
+    work = [(arm, paths, group, spec.headline) for arm, missing in todo
+            for group in (evaluation_groups(missing) if split else [missing])]
+    with tqdm(total=len(work), desc=f"arms x {len(detectors)} detectors", disable=not progress, leave=False) as bar:
+        for (arm, *_), arm_evaluations in zip(work, parallel_map(_evaluate_arm, work, jobs, backend, bar.update)):
             found.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
     evaluations = {(name, arm.arm_seed): found[(name, arm.arm_seed)] for arm in arms for name, _ in detectors}
     return LeaderboardResult(spec.name, spec.describe(), evaluations, tuple(arms), paths, spec.env.get("tier"))

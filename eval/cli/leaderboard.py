@@ -40,7 +40,7 @@ def leaderboard_command(args: argparse.Namespace) -> int:
         spec = spec.with_tier(args.tier)
     result = run_leaderboard(spec, detectors, checked_cache(args), jobs=args.jobs, progress=not args.no_progress,
                              backend=args.backend)
-    files = write_outputs(result, args.out, args.force)
+    files = write_outputs(result, args.out, args.force, jobs=args.jobs)
     print(f"{result.description}\n")
     print(markdown_table(result.table(), can_rank=result.can_rank))
     print(f"\nwrote {', '.join(str(p) for p in files.values())} and ROC plots in {time.perf_counter() - start:.0f} s")
@@ -55,7 +55,7 @@ def _tier_map(args: argparse.Namespace, spec, detectors, start: float) -> int:
 
     results = run_tier_map(spec, list(TIERS), detectors, checked_cache(args), jobs=args.jobs,
                            progress=not args.no_progress, backend=args.backend)
-    files = write_tier_map(results, args.out, args.force)
+    files = write_tier_map(results, args.out, args.force, jobs=args.jobs)
     print(tier_map_markdown(tier_map({tier: result.per_arm() for tier, result in results.items()})))
     print(f"wrote {', '.join(str(p) for p in files.values())} and one leaderboard per tier in "
           f"{time.perf_counter() - start:.0f} s")

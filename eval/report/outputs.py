@@ -11,7 +11,10 @@ from __future__ import annotations
 import base64
 import html
 import re
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -21,6 +24,7 @@ from detectors.base import sample_scores
 from eval import stats
 from eval.bench.leaderboard import MIN_ARMS_TO_RANK, LeaderboardResult
 from eval.output_dir import output_dir
+from eval.parallel import parallel_map
 from eval.report import paper_figures
 from eval.scoring.metrics import TARGET_TP
 
@@ -121,38 +125,44 @@ def markdown_table(table: pd.DataFrame, can_rank: bool = True) -> str:
     return "\n\n".join([*above, body])
 
 
-def mean_roc(result: LeaderboardResult, name: str) -> np.ndarray:
-    """FP rate averaged over arms at each TP rate of ``TPR_GRID`` (vertical averaging)."""
-    return paper_figures.fp_on_grid([ev.roc for (d, _), ev in result.evaluations.items() if d == name]).mean(axis=0)
+def mean_roc(rocs: list) -> np.ndarray:
+    """FP rate averaged over arms at each TP rate of ``TPR_GRID`` (vertical averaging) of ``rocs`` (one per arm)."""
+    return paper_figures.fp_on_grid(rocs).mean(axis=0)
 
 
-def plot_roc(result: LeaderboardResult, name: str, path: Path) -> None:
+def detector_rocs(result: LeaderboardResult, name: str) -> dict[int, object]:
+    """Each arm's ROC of detector ``name``."""
+    return {arm: ev.roc for (d, arm), ev in result.evaluations.items() if d == name}
+
+
+def plot_roc(name: str, benchmark: str, rocs: dict[int, object], path: Path) -> None:
+    """One detector's ROC on every arm (``rocs``: arm -> ROC) and their mean."""
     fig = Figure(figsize=(5, 5))
     ax = fig.subplots()
-    for (d, arm), ev in result.evaluations.items():
-        if d == name:
-            ax.plot(ev.roc.fpr, ev.roc.tpr, lw=0.8, alpha=0.5, label=f"arm {arm}")
-    ax.plot(mean_roc(result, name), TPR_GRID, color="k", lw=2, label="mean over arms")
+    for arm, roc in rocs.items():
+        ax.plot(roc.fpr, roc.tpr, lw=0.8, alpha=0.5, label=f"arm {arm}")
+    ax.plot(mean_roc(list(rocs.values())), TPR_GRID, color="k", lw=2, label="mean over arms")
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
     ax.plot([0, 1], [0, 1], color="0.8", lw=0.8)
-    ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)", title=f"{name}: ROC on {result.name}",
+    ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)", title=f"{name}: ROC on {benchmark}",
            xlim=(0, 1), ylim=(0, 1))
-    ax.legend(loc="lower right", fontsize=7, ncol=2 if len(result.arm_seeds) > 8 else 1)
+    ax.legend(loc="lower right", fontsize=7, ncol=2 if len(rocs) > 8 else 1)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
 
-def plot_all(result: LeaderboardResult, names: list[str], path: Path) -> None:
+def plot_all(benchmark: str, mean_rocs: dict[str, np.ndarray], path: Path) -> None:
+    """Every detector's mean ROC over arms (``mean_rocs``: name -> FP rates on ``TPR_GRID``), in table order."""
     fig = Figure(figsize=(5.5, 5))
     ax = fig.subplots()
     # matplotlib's default cycle has 10 colours and the registry more rows: past ten, the colours come round
     # again dashed, so that no two curves look alike
-    for k, name in enumerate(names):
-        ax.plot(mean_roc(result, name), TPR_GRID, lw=1.8, label=name, color=f"C{k % 10}", ls="-" if k < 10 else "--")
+    for k, (name, fpr) in enumerate(mean_rocs.items()):
+        ax.plot(fpr, TPR_GRID, lw=1.8, label=name, color=f"C{k % 10}", ls="-" if k < 10 else "--")
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
     ax.plot([0, 1], [0, 1], color="0.8", lw=0.8)
     ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)",
-           title=f"ROC, mean over arms ({result.name})", xlim=(0, 1), ylim=(0, 1))
+           title=f"ROC, mean over arms ({benchmark})", xlim=(0, 1), ylim=(0, 1))
     ax.legend(loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -169,24 +179,40 @@ def components_summary(components: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def paper_figure_paths(result: LeaderboardResult, out: Path) -> dict[str, Path]:
-    """Figs. 4-6 of the paper from this run: Fig. 4 and 5 on its first arm, Fig. 6 over all arms."""
+def paper_figure_tasks(result: LeaderboardResult, out: Path) -> dict[str, Callable[[], Path]]:
+    """Figs. 4-6 of the paper from this run, each a call that draws it (for a pool): Fig. 4 and 5 on its first
+    arm, Fig. 6 over all arms."""
+    tasks = {"fig6": partial(paper_figures.fig6_roc_band,
+                             {d: list(detector_rocs(result, d).values()) for d in result.detectors},
+                             out / "fig6_roc_band.png")}
+    if not result.arms:  # scored on a log: no arm data to draw from
+        return tasks
     arm = result.arm_seeds[0]
     evaluations = {d: ev for (d, a), ev in result.evaluations.items() if a == arm}
-    paths = {"fig6": paper_figures.fig6_roc_band(
-        {d: [ev.roc for (dd, _), ev in result.evaluations.items() if dd == d] for d in result.detectors},
-        out / "fig6_roc_band.png")}
-    if not result.arms:  # scored on a log: no arm data to draw from
-        return paths
     fit, test = result.arm_data(arm)
     if PAPER in evaluations:
         identified = evaluations["ID-f"].model if "ID-f" in evaluations else None
-        paths["fig4"] = paper_figures.fig4_mixtures(fit, evaluations[PAPER].model, out / "fig4_mixtures.png",
-                                                    identified=identified)
-    scores = {d: sample_scores(ev.model, test) for d, ev in evaluations.items()}
-    paths["fig5"] = paper_figures.fig5_window(test, scores, {d: ev.threshold for d, ev in evaluations.items()},
-                                              out / "fig5_window.png")
-    return paths
+        tasks["fig4"] = partial(paper_figures.fig4_mixtures, fit, evaluations[PAPER].model,
+                                out / "fig4_mixtures.png", identified=identified)
+    tasks["fig5"] = partial(fig5_of_models, test, {d: ev.model for d, ev in evaluations.items()},
+                            {d: ev.threshold for d, ev in evaluations.items()}, out / "fig5_window.png")
+    return tasks
+
+
+def fig5_of_models(test: pd.DataFrame, models: dict[str, object], thresholds: dict[str, float], path: Path) -> Path:
+    """Fig. 5 of fitted ``models`` on ``test``: their scores are computed where the figure is drawn."""
+    return paper_figures.fig5_window(test, {d: sample_scores(m, test) for d, m in models.items()}, thresholds, path)
+
+
+def paper_figure_paths(result: LeaderboardResult, out: Path, jobs: int = 1) -> dict[str, Path]:
+    """Figs. 4-6 of the paper from this run, drawn on ``jobs`` workers (0 = one per core)."""
+    tasks = paper_figure_tasks(result, out)
+    return dict(zip(tasks, parallel_map(_draw, [(task,) for task in tasks.values()], jobs)))
+
+
+def _draw(task: Callable[[], Any]) -> Any:
+    """Run one drawing task (a module-level function for the pool)."""
+    return task()
 
 
 def image_tag(path: Path) -> str:
@@ -251,9 +277,10 @@ def html_report(result: LeaderboardResult, table: pd.DataFrame, images: dict[str
     return "\n".join(parts)
 
 
-def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = False) -> dict[str, Path]:
+def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = False, jobs: int = 1) -> dict[str, Path]:
     """Write every output into ``out`` (replacing an earlier run's; see ``eval.output_dir`` for
-    ``force`` and what is refused) and return the main files."""
+    ``force`` and what is refused), the figures drawn on ``jobs`` workers (0 = one per core), and return the main
+    files."""
     out = Path(out)
     with output_dir(out, force) as tmp:
         table = result.table()
@@ -269,13 +296,16 @@ def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = Fals
         by_target.to_csv(tmp / "by_target.csv", index=False)
         pd.concat([ev.events.assign(detector=d, arm_seed=a) for (d, a), ev in result.evaluations.items()],
                   ignore_index=True).to_csv(tmp / "events.csv", index=False)
-        images = {"cd": stats.cd_diagram(result.ranks(), result.pairwise, tmp / "cd_diagram.png",
-                                         label="FP at 90 % TP"),
-                  "all": tmp / "roc_all.png"}
-        plot_all(result, names, images["all"])
-        for name in names:
-            images[name] = tmp / f"roc_{slug(name)}.png"
-            plot_roc(result, name, images[name])
-        figures = paper_figure_paths(result, tmp)
+        # every figure is independent of the others: drawn side by side on the workers
+        images = {"cd": tmp / "cd_diagram.png", "all": tmp / "roc_all.png",
+                  **{name: tmp / f"roc_{slug(name)}.png" for name in names}}
+        rocs = {name: detector_rocs(result, name) for name in names}
+        tasks = {"cd": partial(stats.cd_diagram, result.ranks(), result.pairwise, images["cd"], label="FP at 90 % TP"),
+                 "all": partial(plot_all, result.name, {n: mean_roc(list(r.values())) for n, r in rocs.items()},
+                                images["all"]),
+                 **{name: partial(plot_roc, name, result.name, rocs[name], images[name]) for name in names}}
+        paper = paper_figure_tasks(result, tmp)
+        drawn = parallel_map(_draw, [(task,) for task in (*tasks.values(), *paper.values())], jobs)
+        figures = dict(zip(paper, drawn[len(tasks):]))
         (tmp / "report.html").write_text(html_report(result, table, images, figures, by_kind, by_target))
     return {name: out / name for name in ("leaderboard.csv", "leaderboard.md", "report.html")}

@@ -62,3 +62,34 @@ def test_ray_backend_gives_the_same_leaderboard(result, cache, local_ray, tmp_pa
     for run, path in on_ray.paths.items():
         pd.testing.assert_frame_equal(pd.read_parquet(path), pd.read_parquet(result.paths[run]), check_exact=True)
     pd.testing.assert_frame_equal(on_ray.table(), result.table(), check_exact=True)
+
+
+def test_evaluation_groups_keep_shared_fits_together():
+    """An arm's detectors are split where they share no fits: the mixtures of (qd, r) in one group (every GMM
+    rule, GMR, its CUSUM), the low-passed GMMs in another, the residual rows with the smaller one; a plug-in
+    without ``shared_fits`` shares nothing."""
+    from detectors import REGISTRY
+    from eval.bench.leaderboard import evaluation_groups
+
+    items = [(name, cls(), None) for name, cls in REGISTRY.items()]
+    groups = [sorted(name for name, *_ in group) for group in evaluation_groups(items)]
+    assert sorted(groups) == [["GMM", "GMM-bic", "GMM-cv", "GMR", "GMR-cusum"],
+                              ["GMM-lp", "GMM-lp-adapt", "ID-f", "ID-f-lp", "Nom-f", "TR", "TR-lp"]]
+    plug_in = [("mine", object(), None), ("TR", REGISTRY["TR"](), None)]
+    assert [[name for name, *_ in group] for group in evaluation_groups(plug_in)] == [["mine", "TR"]]
+
+
+def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypatch):
+    """An arm evaluated in groups on two workers gives, to the last bit, the table of the arm evaluated whole."""
+    import shutil
+
+    import eval.bench.leaderboard as leaderboard
+
+    detectors = [load_detector(name) for name in ("TR", "GMM", "GMM-bic", "GMM-lp")]
+    tables = {}
+    for split, per_worker in (("groups", leaderboard.ARMS_PER_WORKER_TO_SPLIT), ("whole", 0)):
+        monkeypatch.setattr(leaderboard, "ARMS_PER_WORKER_TO_SPLIT", per_worker)
+        copy = tmp_path / split
+        shutil.copytree(cache, copy, ignore=shutil.ignore_patterns("evaluations"))  # the rollouts, no evaluation
+        tables[split] = run_leaderboard(TINY, detectors, cache=copy, jobs=2, progress=False).table()
+    pd.testing.assert_frame_equal(tables["groups"], tables["whole"], check_exact=True)

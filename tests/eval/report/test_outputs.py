@@ -148,3 +148,12 @@ def test_failed_swap_keeps_the_earlier_output(result, tmp_path, monkeypatch):
     monkeypatch.undo()
     assert out.is_dir() and snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_figures_drawn_on_two_workers_are_the_same(result, tmp_path):
+    """Drawing the figures on a pool writes the same bytes as drawing them in this process."""
+    write_outputs(result, tmp_path / "one", jobs=1)
+    write_outputs(result, tmp_path / "two", jobs=2)
+    one, two = snapshot(tmp_path / "one"), snapshot(tmp_path / "two")
+    assert one.keys() == two.keys() and any(p.suffix == ".png" for p in one)
+    assert [p for p in one if one[p] != two[p]] == []
