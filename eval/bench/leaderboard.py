@@ -90,6 +90,10 @@ class LeaderboardResult:
 
     def table(self) -> pd.DataFrame:
         """One row per detector, best (lowest FP at 90 % TP) first, with CIs over arms, rank and group."""
+        return self._table.copy()  # computed once: its bootstrap CIs take a while on many arms
+
+    @cached_property
+    def _table(self) -> pd.DataFrame:
         arms = self.per_arm()
         rows = []
         for name, g in arms.groupby("detector", sort=False):

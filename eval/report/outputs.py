@@ -53,6 +53,7 @@ PER_ARM_SHOWN = ["arm_seed", "detector", "fp_at_tp90", "tp_at_fp5", "auc", "even
                  "false_alarms_per_min"]
 PAIR_COLUMNS = ["detector_a", "detector_b", "mean_diff", "ci_low", "ci_high", "p_value", "p_holm"]
 PAPER = "GMM"  # the detector Fig. 4 shows; Nom-f / ID-f give its friction curves
+ARMS_NAMED = 10  # a detector's ROC plot names each arm up to this many (matplotlib's default cycle has 10 colours)
 
 
 def slug(name: str) -> str:
@@ -139,14 +140,17 @@ def plot_roc(name: str, benchmark: str, rocs: dict[int, object], path: Path) -> 
     """One detector's ROC on every arm (``rocs``: arm -> ROC) and their mean."""
     fig = Figure(figsize=(5, 5))
     ax = fig.subplots()
-    for arm, roc in rocs.items():
-        ax.plot(roc.fpr, roc.tpr, lw=0.8, alpha=0.5, label=f"arm {arm}")
+    # past ARMS_NAMED arms a colour per arm repeats and a legend entry per arm covers the plot: one grey for all
+    named = len(rocs) <= ARMS_NAMED
+    for k, (arm, roc) in enumerate(rocs.items()):
+        label = f"arm {arm}" if named else (f"each of the {len(rocs)} arms" if k == 0 else None)
+        ax.plot(roc.fpr, roc.tpr, lw=0.8, alpha=0.5, label=label, **({} if named else {"color": "0.55"}))
     ax.plot(mean_roc(list(rocs.values())), TPR_GRID, color="k", lw=2, label="mean over arms")
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
     ax.plot([0, 1], [0, 1], color="0.8", lw=0.8)
     ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)", title=f"{name}: ROC on {benchmark}",
            xlim=(0, 1), ylim=(0, 1))
-    ax.legend(loc="lower right", fontsize=7, ncol=2 if len(rocs) > 8 else 1)
+    ax.legend(loc="lower right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
@@ -304,8 +308,8 @@ def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = Fals
                  "all": partial(plot_all, result.name, {n: mean_roc(list(r.values())) for n, r in rocs.items()},
                                 images["all"]),
                  **{name: partial(plot_roc, name, result.name, rocs[name], images[name]) for name in names}}
-        paper = paper_figure_tasks(result, tmp)
-        drawn = parallel_map(_draw, [(task,) for task in (*tasks.values(), *paper.values())], jobs)
-        figures = dict(zip(paper, drawn[len(tasks):]))
+        paper = paper_figure_tasks(result, tmp)  # the slowest first, so that no worker is left with one at the end
+        drawn = parallel_map(_draw, [(task,) for task in (*paper.values(), *tasks.values())], jobs)
+        figures = dict(zip(paper, drawn))
         (tmp / "report.html").write_text(html_report(result, table, images, figures, by_kind, by_target))
     return {name: out / name for name in ("leaderboard.csv", "leaderboard.md", "report.html")}
