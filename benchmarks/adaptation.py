@@ -1,12 +1,14 @@
-"""False positives before and after the arm wears, with and without online adaptation, on bench-v2's protocol.
+"""False positives before and after the arm changes, with and without online adaptation, on bench-v2's protocol.
 
-    python benchmarks/adaptation.py [--arms 8] [--seconds 120] [--out out/adaptation]
+    python benchmarks/adaptation.py [--change wear|payload] [--arms 8] [--seconds 120] [--out out/adaptation]
 
 Each as-built arm of bench-v2 (the paper tier, its pushes, its observable headline) is fitted, as in bench-v2,
 on its collision-free excitation runs, and tested on two runs of the test motion with the same seeds: as fitted
-("before"), and worn ("after": friction x1.5, the ``worn`` tier's factor: Bittencourt and Axelsson, IEEE/ASME
-T-Mech 19(5), 2014). Each detector's threshold is the one that gives 90 % TP on observable collision time
-before the change, kept after it, as a deployed detector keeps its threshold. Reported per detector and
+("before"), and changed ("after"): worn (friction x1.5, the ``worn`` tier's factor: Bittencourt and Axelsson,
+IEEE/ASME T-Mech 19(5), 2014) or carrying a payload (0.5 kg at the forearm's tip, the env's ``payload``: a
+low-cost 4-DoF arm's rated load, ROBOTIS OpenMANIPULATOR-X). Each detector's threshold is the one that
+gives 90 % TP on observable collision time before the change, kept after it, as a deployed detector keeps
+its threshold. Reported per detector and
 condition, median over arms with the paired difference after - before and its 95 % bootstrap CI over arms:
 FP % over the run's second half (the adaptation's 30 s time constant has passed) and over all of it, TP % on
 observable time, and TP % on observable press time (the slow "soft" pushes that adaptation may learn as the
@@ -34,6 +36,8 @@ from eval.scoring.metrics import roc
 from gmmcd_env.core.durations import sample_durations
 
 WORN_FRICTION = 1.5  # the worn tier's friction factor (gmmcd_env.sim.tiers)
+PAYLOAD = 0.5  # kg: OpenMANIPULATOR-X's rated payload (ROBOTIS e-Manual, specification), as the env's docstring
+CHANGES = ("wear", "payload")
 DETECTORS = {"GMM": GMMDetector, "GMM-adapt": AdaptiveGMM, "GMM-lp": LowPassedGMM, "GMM-lp-adapt": LowPassedAdaptiveGMM}
 
 
@@ -89,13 +93,18 @@ def paired(frame: pd.DataFrame, metric: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--change", choices=CHANGES, default="wear")
+    parser.add_argument("--payload", type=float, default=PAYLOAD, help="kg, for --change payload")
     parser.add_argument("--arms", type=int, default=8, help="bench-v2's first N arms")
     parser.add_argument("--seconds", type=float, default=120.0, help="length of each test run")
     parser.add_argument("--jobs", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("out/adaptation"))
     args = parser.parse_args()
     spec = replace(BENCHMARKS["bench-v2"].with_arms(args.arms), test_episodes=1, test_seconds=args.seconds)
-    worn = replace(spec, env={**spec.env, "friction_scale": WORN_FRICTION})
+    change, description = (({"friction_scale": WORN_FRICTION}, f"Wear (friction x{WORN_FRICTION})")
+                           if args.change == "wear" else
+                           ({"payload": args.payload}, f"A payload ({args.payload:g} kg at the forearm's tip)"))
+    worn = replace(spec, env={**spec.env, **change})
     arms = spec.arms()
     worn_tests = {arm.arm_seed: changed.test for arm, changed in zip(arms, worn.arms())}
     runs = [run for arm in arms for run in (*arm.fit, *arm.test, *worn_tests[arm.arm_seed])]
@@ -116,7 +125,7 @@ def main() -> None:
             medians = part.groupby("condition")[metric].median()
             table.append({"detector": name, "measure": label, "before": round(medians["before"], 2),
                           "after": round(medians["after"], 2), "after - before": paired(part, metric)})
-    text = (f"Wear (friction x{WORN_FRICTION}) on bench-v2's first {args.arms} arms, {args.seconds:g} s test runs; "
+    text = (f"{description} on bench-v2's first {args.arms} arms, {args.seconds:g} s test runs; "
             "threshold at 90 % TP before the change, kept after it; medians over arms, paired differences with "
             "95 % bootstrap CIs over arms.\n\n" + pd.DataFrame(table).to_markdown(index=False) + "\n")
     (args.out / "adaptation.md").write_text(text)

@@ -156,6 +156,10 @@ class LowCostArmEnv(gym.Env):
       CAD model). ``friction_scale``: multiplies every actuator's friction levels (the tier's: 1.0 =
       around the paper's bench values; wear raises it). ``current_loop_hz``: the current loop's bandwidth
       (the tier's; the paper's 25 Hz).
+    - ``payload``: kg carried at the forearm's tip (default 0), in the plant only: the controller's and the
+      observer's model stay the arm without it, as when the arm picks up a load its detectors were not
+      fitted with. 0.5 kg is the rated payload of a low-cost 4-DoF arm (ROBOTIS OpenMANIPULATOR-X, e-Manual
+      specification); this arm's own rating is not published.
     - ``fidelity``: "low_cost" (default), "ideal" (no friction, model error, cable, drive-train,
       sensing or actuator effects: the residual then equals the true external joint torque up to the
       observer lag), or a ``Fidelity`` with any effects switched.
@@ -175,7 +179,8 @@ class LowCostArmEnv(gym.Env):
 
     ## Version History
 
-    - Both versions take ``tier`` and ``current_loop_hz`` (and None for the tier's value of
+    - Both versions take ``payload`` (default 0: the arm as before, bit for bit), ``tier`` and ``current_loop_hz``
+      (and None for the tier's value of
       ``sensing``, ``drive``, ``friction_scale``, ``model_error_scale``); the default tier "paper" is each
       version's arm as before, bit for bit.
     - v1: the physical drive train (``gmmcd_env.sim.drive``): each joint's rotor (reflected inertia
@@ -198,7 +203,7 @@ class LowCostArmEnv(gym.Env):
                  observer_gain: float = DEFAULT_GAIN, render_mode: str | None = None,
                  sensing: SensingConfig | None = None, drive: DriveConfig | None = None,
                  friction_scale: float | None = None, model_armature: bool = True, tier: str | HardwareTier = "paper",
-                 current_loop_hz: float | None = None, version: int = 1):
+                 current_loop_hz: float | None = None, payload: float = 0.0, version: int = 1):
         if version not in VERSIONS:
             raise ValueError(f"version: expected one of {VERSIONS}, got {version!r}")
         if task != "monitor":
@@ -211,6 +216,7 @@ class LowCostArmEnv(gym.Env):
         if episode_seconds is not None:
             check_number("episode_seconds", episode_seconds, minimum=CONTROL_DT)  # at least one control step
         check_number("observer_gain", observer_gain, minimum=0.0, strict=True)
+        check_number("payload", payload, minimum=0.0)
         check_int("excitation_seed", excitation_seed)
         if not isinstance(controller_gains, ControllerGains):
             raise ValueError(f"controller_gains: expected a gmmcd_env.ControllerGains, got {controller_gains!r}")
@@ -225,7 +231,8 @@ class LowCostArmEnv(gym.Env):
         self.task, self.trajectory, self.render_mode = task, trajectory, render_mode
         self.fidelity = resolve_fidelity(fidelity, version)
         self.hardware_config = hardware
-        self.arm = sample_as_built(arm_seed, hardware.model_error_scale, hardware.friction_scale)
+        self.arm = replace(sample_as_built(arm_seed, hardware.model_error_scale, hardware.friction_scale),
+                           payload=float(payload))
         self.episode_seconds = None if episode_seconds is None else float(episode_seconds)
         self.episode_steps = None if episode_seconds is None else int(round(self.episode_seconds / CONTROL_DT))
         self.test_motion_config = test_motion

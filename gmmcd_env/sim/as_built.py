@@ -20,7 +20,9 @@ physical (friction direction offsets past 100 %, so negative friction levels) an
 links whose principal moments nearly meet the triangle inequality, inertias that cannot be drawn.
 
 ``friction_scale`` multiplies every actuator's static, Coulomb and viscous friction (1.0: levels around
-the paper's bench values; worn gears have more).
+the paper's bench values; worn gears have more). ``payload`` is a point mass carried at the forearm's tip
+(the end-effector point): a load the arm picks up after its detectors were fitted, so it is in the plant
+only, never in the controller's or observer's nominal model.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.core.stribeck import NOMINAL_FRICTION
 from gmmcd_env.core.validation import check_int, check_number
-from gmmcd_env.sim.arm import CAD_LINKS, FOREARM_LENGTH, UPPER_ARM_LENGTH, LinkInertial
+from gmmcd_env.sim.arm import CAD_LINKS, EE_POINT, FOREARM_LENGTH, UPPER_ARM_LENGTH, LinkInertial
 from gmmcd_env.sim.cable import CableParams
 from gmmcd_env.sim.friction import NOMINAL_MEMORY_TIME, JointFrictionParams
 
@@ -59,13 +61,15 @@ class AsBuiltArm:
     model_error_scale: float = 0.0
     rotor_inertia_factor: np.ndarray = field(default_factory=lambda: np.ones(N_JOINTS))  # as built / datasheet
     friction_scale: float = 1.0
+    payload: float = 0.0  # kg carried at the forearm's tip (EE_POINT), which no model of the arm knows of
 
     def plant_links(self, model_error: bool = True, cable: bool = True) -> tuple[LinkInertial, ...]:
-        """Link inertials the plant simulates: as built or CAD, with or without the cable's mass."""
+        """Link inertials the plant simulates: as built or CAD, with or without the cable's mass, with the payload."""
         links = list(self.links if model_error else CAD_LINKS)
         if cable:
             for index, mass, point in self.cable_masses:
                 links[index] = add_point_mass(links[index], mass, point)
+        links[-1] = add_point_mass(links[-1], self.payload, EE_POINT)
         return tuple(links)
 
     @property
