@@ -96,7 +96,7 @@ class LowPassed(Detector):
     def shared_fits(self) -> Hashable | None:
         """The wrapped detector's fits, made on low-passed signals (shared with another wrapper of the same
         time constant only)."""
-        inner = (self.detector or self.base()).shared_fits()
+        inner = getattr(self.detector or self.base(), "shared_fits", lambda: None)()  # a plug-in may not say
         return None if inner is None else ("low-passed", self.time_constant, inner)
 
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:

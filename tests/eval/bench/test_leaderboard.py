@@ -68,7 +68,7 @@ def test_evaluation_groups_keep_shared_fits_together():
     """An arm's detectors are split where they share no fits: the mixtures of (qd, r) in one group (every GMM
     rule, GMR, its CUSUM), the low-passed GMMs in another, the residual rows with the smaller one; a plug-in
     without ``shared_fits`` shares nothing."""
-    from detectors import REGISTRY
+    from detectors import REGISTRY, LowPassed
     from eval.bench.leaderboard import evaluation_groups
 
     items = [(name, cls(), None) for name, cls in REGISTRY.items()]
@@ -77,6 +77,8 @@ def test_evaluation_groups_keep_shared_fits_together():
                               ["GMM-lp", "GMM-lp-adapt", "ID-f", "ID-f-lp", "Nom-f", "TR", "TR-lp"]]
     plug_in = [("mine", object(), None), ("TR", REGISTRY["TR"](), None)]
     assert [[name for name, *_ in group] for group in evaluation_groups(plug_in)] == [["mine", "TR"]]
+    wrapped = [("mine-lp", LowPassed(detector=object()), None), ("GMM", REGISTRY["GMM"](), None)]
+    assert [[name for name, *_ in group] for group in evaluation_groups(wrapped)] == [["GMM", "mine-lp"]]
 
 
 def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypatch):
