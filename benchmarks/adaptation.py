@@ -1,6 +1,6 @@
 """False positives before and after the arm changes, with and without online adaptation, on bench-v2's protocol.
 
-    python benchmarks/adaptation.py [--change wear|payload] [--arms 8] [--seconds 120] [--out out/adaptation]
+    python benchmarks/adaptation.py [--change wear|payload] [--arms 8] [--seconds 120] [--out out/adaptation/wear]
 
 Each as-built arm of bench-v2 (the paper tier, its pushes, its observable headline) is fitted, as in bench-v2,
 on its collision-free excitation runs, and tested on two runs of the test motion with the same seeds: as fitted
@@ -55,10 +55,10 @@ def rates(score: np.ndarray, threshold: float, test: pd.DataFrame, positive: np.
     return {"fp": share(free), "tp": share(seen), "tp_press": share(press)}
 
 
-def arm_rows(arm, worn_test, paths, seconds: float) -> list[dict]:
-    """Every detector's rates on one arm (``worn_test``: the arm's test runs after the change)."""
+def arm_rows(arm, changed_test, paths, seconds: float) -> list[dict]:
+    """Every detector's rates on one arm (``changed_test``: the arm's test runs after the change)."""
     fit = load(arm.fit, paths)
-    before, after = load(arm.test, paths), load(worn_test, paths)
+    before, after = load(arm.test, paths), load(changed_test, paths)
     rows = []
     for name, cls in DETECTORS.items():
         with warnings.catch_warnings():
@@ -98,24 +98,25 @@ def main() -> None:
     parser.add_argument("--arms", type=int, default=8, help="bench-v2's first N arms")
     parser.add_argument("--seconds", type=float, default=120.0, help="length of each test run")
     parser.add_argument("--jobs", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("out/adaptation"))
+    parser.add_argument("--out", type=Path, help="default out/adaptation/<change>")
     args = parser.parse_args()
     spec = replace(BENCHMARKS["bench-v2"].with_arms(args.arms), test_episodes=1, test_seconds=args.seconds)
     change, description = (({"friction_scale": WORN_FRICTION}, f"Wear (friction x{WORN_FRICTION})")
                            if args.change == "wear" else
                            ({"payload": args.payload}, f"A payload ({args.payload:g} kg at the forearm's tip)"))
-    worn = replace(spec, env={**spec.env, **change})
+    changed = replace(spec, env={**spec.env, **change})
+    out = args.out or Path("out/adaptation") / args.change
     arms = spec.arms()
-    worn_tests = {arm.arm_seed: changed.test for arm, changed in zip(arms, worn.arms())}
-    runs = [run for arm in arms for run in (*arm.fit, *arm.test, *worn_tests[arm.arm_seed])]
+    changed_tests = {arm.arm_seed: other.test for arm, other in zip(arms, changed.arms())}
+    runs = [run for arm in arms for run in (*arm.fit, *arm.test, *changed_tests[arm.arm_seed])]
     paths = ensure_rollouts(runs, rollout_cache(), args.jobs)
     rows = []
     for arm in arms:
-        rows += arm_rows(arm, worn_tests[arm.arm_seed], paths, args.seconds)
+        rows += arm_rows(arm, changed_tests[arm.arm_seed], paths, args.seconds)
         print(f"arm {arm.arm_seed} done", flush=True)
     frame = pd.DataFrame(rows)
-    args.out.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(args.out / "adaptation.csv", index=False)
+    out.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out / "adaptation.csv", index=False)
     metrics = {"fp_late": "FP % (second half)", "fp_all": "FP % (whole run)", "tp_all": "TP % (observable)",
                "tp_press_all": "TP % (observable presses)"}
     table = []
@@ -128,7 +129,7 @@ def main() -> None:
     text = (f"{description} on bench-v2's first {args.arms} arms, {args.seconds:g} s test runs; "
             "threshold at 90 % TP before the change, kept after it; medians over arms, paired differences with "
             "95 % bootstrap CIs over arms.\n\n" + pd.DataFrame(table).to_markdown(index=False) + "\n")
-    (args.out / "adaptation.md").write_text(text)
+    (out / "adaptation.md").write_text(text)
     print(text)
 
 

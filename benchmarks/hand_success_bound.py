@@ -1,4 +1,4 @@
-"""An upper bound on the hand scenario's success: an oracle that reads the simulator's truth.
+"""What a privileged policy reaches on the hand scenario: an oracle that reads the simulator's truth.
 
     python benchmarks/hand_success_bound.py [--arm-seeds 0] [--seeds 2000-2047] [--csv out.csv]
 
@@ -18,7 +18,8 @@ press's depth and timing, the hand's surface) and the moving reference:
 - ``oracle-late-L``: the same, but tracking the reference until L seconds before the window's second half,
   whose force alone is judged.
 
-The bound is the per-episode best of the oracles and ``ignore``: an oracle can pick its strategy per episode.
+The bound is the per-episode best of the oracles and ``ignore`` (an oracle can pick its strategy per episode): a
+bound over these strategies, not over every policy.
 It is compared with the baselines on the same seeds (the tuning seeds; never the evaluation seeds 1000-1029),
 with paired bootstrap CIs over episodes, and every failure of the bound is classed as force (late force > 5 N),
 recovery, or both, with the slack (release to the window's end).

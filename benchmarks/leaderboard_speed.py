@@ -1,7 +1,9 @@
 """Wall time of ``gmmcd leaderboard --quick``, this checkout against another one, side by side.
 
     git worktree add /tmp/before <rev>   # e.g. the commit before a speed-up
-    python benchmarks/leaderboard_speed.py --against /tmp/before [--rounds 3] [-- <more leaderboard arguments>]
+    python benchmarks/leaderboard_speed.py --against /tmp/before [--rounds 3] [-- <leaderboard arguments>]
+
+The leaderboard arguments replace the default ``--quick`` (``-- --quick --jobs 1``, say).
 
 Each round runs the command once per checkout, in alternating order, each from an empty cache of its own (the
 rollouts are simulated and every detector fitted: the figure a newcomer's first run meets after setup), so that

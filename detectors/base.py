@@ -84,6 +84,18 @@ def sample_steps(data: pd.DataFrame, owner: str, why: str) -> np.ndarray:
     return step
 
 
+def shared_fits_key(detector: Any) -> Hashable | None:
+    """``detector.shared_fits()`` if it has one and the key can be hashed, else None (shares nothing): a plug-in
+    detector need not implement it, and a key it gets wrong only costs it the sharing."""
+    shared_fits = getattr(detector, "shared_fits", None)
+    key = shared_fits() if callable(shared_fits) else None
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
 def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
     """The joints i (1-based) for which every column ``{prefix}{i}`` is present, in order."""
     found = None

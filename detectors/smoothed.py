@@ -29,6 +29,7 @@ from detectors.base import (
     check_finite,
     joint_indices,
     sample_steps,
+    shared_fits_key,
 )
 from detectors.gmm import GMMDetector
 from detectors.residual import IdentifiedFriction, TotalResidual
@@ -96,7 +97,7 @@ class LowPassed(Detector):
     def shared_fits(self) -> Hashable | None:
         """The wrapped detector's fits, made on low-passed signals (shared with another wrapper of the same
         time constant only)."""
-        inner = getattr(self.detector or self.base(), "shared_fits", lambda: None)()  # a plug-in may not say
+        inner = shared_fits_key(self.detector or self.base())
         return None if inner is None else ("low-passed", self.time_constant, inner)
 
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:

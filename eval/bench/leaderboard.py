@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from detectors.base import shared_fits_key
 from eval import stats
 from eval.bench.rollouts import CacheWarning, ensure_rollouts, load
 from eval.bench.specs import ArmRuns, BenchmarkSpec, Run
@@ -43,7 +44,8 @@ def spread(values: pd.Series) -> float:
 @dataclass
 class LeaderboardResult:
     """Per-arm evaluations and their aggregate tables; ``name`` and ``description`` say what data, and
-    ``paths`` where each arm's rollouts are cached (for the figures of one run)."""
+    ``paths`` where each arm's rollouts are cached (for the figures of one run). Not to be changed once made: its
+    tables are computed once."""
 
     name: str
     description: str
@@ -211,11 +213,11 @@ def evaluation_groups(detectors: Sequence[tuple]) -> list[list[tuple]]:
     groups: dict[Hashable, list[tuple]] = {}
     alone = []
     for item in detectors:
-        key = getattr(item[1], "shared_fits", lambda: None)()
+        key = shared_fits_key(item[1])
         (alone if key is None else groups.setdefault(key, [])).append(item)
     parts = list(groups.values())
     if not parts:
-        return [alone]
+        return [alone] if alone else []
     min(parts, key=len).extend(alone)
     return parts
 
@@ -262,10 +264,12 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
             todo.append((arm, missing))
     # Few arms for the workers: each arm's detectors in groups of their own (see evaluation_groups), so that no
     # worker waits idle while another fits a whole arm; many arms: one job per arm, which loads its data once.
-    split = len(todo) < ARMS_PER_WORKER_TO_SPLIT * (jobs or os.cpu_count() or 1)
+    workers = jobs or os.cpu_count() or 1
+    split = workers > 1 and len(todo) < ARMS_PER_WORKER_TO_SPLIT * workers
     work = [(arm, paths, group, spec.headline) for arm, missing in todo
             for group in (evaluation_groups(missing) if split else [missing])]
-    with tqdm(total=len(work), desc=f"arms x {len(detectors)} detectors", disable=not progress, leave=False) as bar:
+    with tqdm(total=len(work), desc=f"evaluations ({len(todo)} arms x {len(detectors)} detectors, in {len(work)} jobs)",
+              disable=not progress, leave=False) as bar:
         for (arm, *_), arm_evaluations in zip(work, parallel_map(_evaluate_arm, work, jobs, backend, bar.update)):
             found.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
     evaluations = {(name, arm.arm_seed): found[(name, arm.arm_seed)] for arm in arms for name, _ in detectors}

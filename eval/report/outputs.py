@@ -11,7 +11,7 @@ from __future__ import annotations
 import base64
 import html
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,7 @@ from eval.bench.leaderboard import MIN_ARMS_TO_RANK, LeaderboardResult
 from eval.output_dir import output_dir
 from eval.parallel import parallel_map
 from eval.report import paper_figures
-from eval.scoring.metrics import TARGET_TP
+from eval.scoring.metrics import TARGET_TP, Roc
 
 TPR_GRID = paper_figures.TPR_GRID
 COLUMNS_SHOWN = ["detector", "track", "rank", "group", "fp_at_tp90", "fp_at_tp90_ci", "tp_at_fp5", "auc",
@@ -126,17 +126,17 @@ def markdown_table(table: pd.DataFrame, can_rank: bool = True) -> str:
     return "\n\n".join([*above, body])
 
 
-def mean_roc(rocs: list) -> np.ndarray:
+def mean_roc(rocs: Sequence[Roc]) -> np.ndarray:
     """FP rate averaged over arms at each TP rate of ``TPR_GRID`` (vertical averaging) of ``rocs`` (one per arm)."""
     return paper_figures.fp_on_grid(rocs).mean(axis=0)
 
 
-def detector_rocs(result: LeaderboardResult, name: str) -> dict[int, object]:
+def detector_rocs(result: LeaderboardResult, name: str) -> dict[int, Roc]:
     """Each arm's ROC of detector ``name``."""
     return {arm: ev.roc for (d, arm), ev in result.evaluations.items() if d == name}
 
 
-def plot_roc(name: str, benchmark: str, rocs: dict[int, object], path: Path) -> None:
+def plot_roc(name: str, benchmark: str, rocs: dict[int, Roc], path: Path) -> None:
     """One detector's ROC on every arm (``rocs``: arm -> ROC) and their mean."""
     fig = Figure(figsize=(5, 5))
     ax = fig.subplots()
@@ -208,10 +208,9 @@ def fig5_of_models(test: pd.DataFrame, models: dict[str, object], thresholds: di
     return paper_figures.fig5_window(test, {d: sample_scores(m, test) for d, m in models.items()}, thresholds, path)
 
 
-def paper_figure_paths(result: LeaderboardResult, out: Path, jobs: int = 1) -> dict[str, Path]:
-    """Figs. 4-6 of the paper from this run, drawn on ``jobs`` workers (0 = one per core)."""
-    tasks = paper_figure_tasks(result, out)
-    return dict(zip(tasks, parallel_map(_draw, [(task,) for task in tasks.values()], jobs)))
+def paper_figure_paths(result: LeaderboardResult, out: Path) -> dict[str, Path]:
+    """Figs. 4-6 of the paper from this run, drawn in this process."""
+    return {name: task() for name, task in paper_figure_tasks(result, out).items()}
 
 
 def _draw(task: Callable[[], Any]) -> Any:

@@ -158,8 +158,9 @@ class LowCostArmEnv(gym.Env):
       (the tier's; the paper's 25 Hz).
     - ``payload``: kg carried at the forearm's tip (default 0), in the plant only: the controller's and the
       observer's model stay the arm without it, as when the arm picks up a load its detectors were not
-      fitted with. 0.5 kg is the rated payload of a low-cost 4-DoF arm (ROBOTIS OpenMANIPULATOR-X, e-Manual
-      specification); this arm's own rating is not published.
+      fitted with (the react task's trigger too is fitted on the arm without it). 0.5 kg is the rated
+      payload of a low-cost 4-DoF arm (ROBOTIS OpenMANIPULATOR-X, e-Manual specification); this arm's own
+      rating is not published.
     - ``fidelity``: "low_cost" (default), "ideal" (no friction, model error, cable, drive-train,
       sensing or actuator effects: the residual then equals the true external joint torque up to the
       observer lag), or a ``Fidelity`` with any effects switched.

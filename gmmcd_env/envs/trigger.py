@@ -23,8 +23,8 @@ TRUTH = "truth"  # the ground truth as the trigger: the contact force above the 
 ENTRY_POINT_GROUP = "gmmcd_env.triggers"
 # The arguments of the arm's env that shape its excitation rollout (the task's own ones do not).
 ARM_ARGUMENTS = ("arm_seed", "model_error_scale", "fidelity", "physics_substeps", "controller_gains", "observer_gain",
-                 "sensing", "drive", "friction_scale", "model_armature", "tier", "current_loop_hz",
-                 "payload")
+                 "sensing", "drive", "friction_scale", "model_armature", "tier", "current_loop_hz")
+# (not ``payload``: a load the arm picks up after its detectors were fitted, so the trigger is fitted without it)
 
 
 def is_fitted_detector(trigger: Any) -> bool:

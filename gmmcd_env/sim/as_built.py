@@ -74,7 +74,7 @@ class AsBuiltArm:
 
     @property
     def total_mass(self) -> float:
-        """Mass of the links and the cable (kg)."""
+        """Mass of the links, the cable and the payload (kg)."""
         return float(sum(link.mass for link in self.plant_links()))
 
 

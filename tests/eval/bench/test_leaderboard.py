@@ -80,6 +80,14 @@ def test_evaluation_groups_keep_shared_fits_together():
     wrapped = [("mine-lp", LowPassed(detector=object()), None), ("GMM", REGISTRY["GMM"](), None)]
     assert [[name for name, *_ in group] for group in evaluation_groups(wrapped)] == [["GMM", "mine-lp"]]
 
+    class Unhashable:
+        def shared_fits(self):
+            return ["not", "hashable"]
+
+    odd = [("unhashable", Unhashable(), None), ("not callable", type("N", (), {"shared_fits": None})(), None)]
+    assert [[name for name, *_ in group] for group in evaluation_groups(odd)] == [["unhashable", "not callable"]]
+    assert evaluation_groups([]) == []
+
 
 def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypatch):
     """An arm evaluated in groups on two workers gives, to the last bit, the table of the arm evaluated whole."""
