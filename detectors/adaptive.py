@@ -94,12 +94,9 @@ class AdaptiveGMM(GMMDetector):
         self._check_fitted()
         qd = np.asarray(info[DETECTOR_SIGNALS["qd"]], dtype=float)[self._joint_index][None, :]
         r = np.asarray(info[DETECTOR_SIGNALS["r"]], dtype=float)[self._joint_index][None, :]
-        t = float(info["t"])
+        dt = self._sample_step(info)
         if self._stats is None:  # an episode's first sample: the fitted mixtures, as offline
-            self._stats, self._packed, dt = self._stats0.copy(), self._packed0.copy(), 0.0
-        else:
-            dt = t - self._t
-        self._t = t
+            self._stats, self._packed = self._stats0.copy(), self._packed0.copy()
         scores = adapting_mixture_scores(qd, r, np.array([dt]), self._stats, self._packed, self.threshold_,
                                          float(self.time_constant), REG_COVAR)
         return float(scores.max())

@@ -186,6 +186,14 @@ class Detector(BaseEstimator):
         x = {p: np.asarray(info[DETECTOR_SIGNALS[p]], dtype=float)[self._joint_index][None, :] for p in self.signals}
         return float(self._score(x)[0])
 
+    def _sample_step(self, info: dict[str, Any]) -> float:
+        """Online ``sample_steps`` for detectors with memory: seconds since this episode's previous sample
+        (``info["t"]``), 0 at its first (their ``reset`` sets ``_t`` to None)."""
+        t = float(info["t"])
+        step = 0.0 if self._t is None else t - self._t
+        self._t = t
+        return step
+
     def act(self, obs: np.ndarray, info: dict[str, Any]) -> int:
         """The alarm as an action of the env's ``monitor`` task."""
         return int(self.update(obs, info) > self.threshold_)

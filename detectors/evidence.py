@@ -86,12 +86,9 @@ class GMRCusum(GMRDetector):
     def update(self, obs: np.ndarray, info: dict) -> float:
         self._check_fitted()
         z = self._sample_deviation(info)
-        t = float(info["t"])
+        dt = self._sample_step(info)
         if self._up is None:  # an episode's first sample starts the sums, as offline
-            self._up, self._down, dt = np.zeros_like(z), np.zeros_like(z), 0.0
-        else:
-            dt = t - self._t
-        self._t = t
+            self._up, self._down = np.zeros_like(z), np.zeros_like(z)
         from detectors.kernels import cusum_step
 
         return cusum_step(self._up, self._down, z, dt, float(self.reference))

@@ -126,13 +126,13 @@ class LowPassed(Detector):
 
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
         self._check_fitted()
+        step = self._sample_step(info)
         if self._state is None:
             self._state = {k: np.array(info[k], dtype=float) for k in self._keys}
         else:
-            a = np.exp(-(float(info["t"]) - self._t) / self.time_constant)
+            a = np.exp(-step / self.time_constant)
             for k in self._keys:
                 self._state[k] = a * self._state[k] + (1.0 - a) * np.asarray(info[k], dtype=float)
-        self._t = float(info["t"])
         return self.detector_.update(obs, {**info, **self._state})
 
     def _smooth(self, data: pd.DataFrame, joints: list[int] | None = None) -> pd.DataFrame:
