@@ -15,9 +15,7 @@ A probe, not a registered row.
 
 from __future__ import annotations
 
-import argparse
 import warnings
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -29,9 +27,9 @@ from threadpoolctl import threadpool_limits
 from detectors import Detector, LowPassed, LowPassedGMM
 from detectors.gmm import bic_elbow
 from eval.bench.rollouts import arm_frames
-from eval.bench.specs import BENCHMARKS
+from eval.bench.specs import tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import seed_list
+from eval.cli.common import tuning_parser
 from eval.scoring.evaluation import evaluate
 
 FEATURE_SETS = (("qd",), ("qd", "tau_cmd"), ("qd", "q"), ("qd", "tau_cmd", "q"))
@@ -108,11 +106,9 @@ def held_out_loglik(fit: pd.DataFrame, features: tuple[str, ...]) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--arms", type=seed_list, default=tuple(range(900, 906)), metavar="A-B")
-    parser.add_argument("--jobs", type=int, default=0)
+    parser = tuning_parser(__doc__.splitlines()[0])
     args = parser.parse_args()
-    spec = replace(BENCHMARKS["bench-v2"], arm_seeds=tuple(args.arms), tier_arms=())
+    spec = tuning_spec(args.arms)
     rows: list[dict[str, Any]] = []
     for arm, fit, test in arm_frames(spec.arms(), rollout_cache(), args.jobs):
         detectors = {"GMM-lp": LowPassedGMM(),

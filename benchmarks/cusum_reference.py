@@ -11,27 +11,23 @@ FP at 90 % TP (observable time) and the median delay over the arms, beside GMM-l
 
 from __future__ import annotations
 
-import argparse
 import warnings
-from dataclasses import replace
 
 import pandas as pd
 
 from detectors import GMRCusum, GMRDetector, LowPassedGMM
 from eval.bench.rollouts import arm_frames
-from eval.bench.specs import BENCHMARKS
+from eval.bench.specs import tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import seed_list
+from eval.cli.common import tuning_parser
 from eval.scoring.evaluation import evaluate
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--arms", type=seed_list, default=tuple(range(900, 906)), metavar="A-B")
+    parser = tuning_parser(__doc__.splitlines()[0])
     parser.add_argument("--references", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0])
-    parser.add_argument("--jobs", type=int, default=0)
     args = parser.parse_args()
-    spec = replace(BENCHMARKS["bench-v2"], arm_seeds=tuple(args.arms), tier_arms=())
+    spec = tuning_spec(args.arms)
     detectors = {"GMM-lp": LowPassedGMM(), "GMR": GMRDetector(),
                  **{f"GMR-cusum k={k:g}": GMRCusum(reference=k) for k in args.references}}
     rows = []

@@ -17,9 +17,7 @@ They are probes on tuning arms only, not registered rows.
 
 from __future__ import annotations
 
-import argparse
 import warnings
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -27,9 +25,9 @@ import pandas as pd
 from detectors import GMMDetector, LowPassed, LowPassedGMM, LowPassedTR, TotalResidual
 from detectors.base import joint_indices, sample_scores, sample_steps
 from eval.bench.rollouts import arm_frames
-from eval.bench.specs import BENCHMARKS
+from eval.bench.specs import tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import seed_list
+from eval.cli.common import tuning_parser
 from eval.scoring.evaluation import evaluate
 from gmmcd_env.control.observer import DEFAULT_GAIN
 from gmmcd_env.core.durations import sample_durations
@@ -78,11 +76,9 @@ def time_to_pushes(t: np.ndarray, episode: np.ndarray, truth: np.ndarray) -> tup
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--arms", type=seed_list, default=tuple(range(900, 906)), metavar="A-B")
-    parser.add_argument("--jobs", type=int, default=0)
+    parser = tuning_parser(__doc__.splitlines()[0])
     args = parser.parse_args()
-    spec = replace(BENCHMARKS["bench-v2"], arm_seeds=tuple(args.arms), tier_arms=())
+    spec = tuning_spec(args.arms)
     detectors = {"TR-lp": LowPassedTR(), "GMM-lp": LowPassedGMM(),
                  "TR-lead (K_O)": Lead(TotalResidual()), "TR-lead (2 K_O)": Lead(TotalResidual(), gain=2 * DEFAULT_GAIN),
                  "GMM-lead (K_O)": Lead(GMMDetector()), "GMM-lead (2 K_O)": Lead(GMMDetector(), gain=2 * DEFAULT_GAIN)}

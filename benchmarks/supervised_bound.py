@@ -17,7 +17,6 @@ The leaderboard itself fits every detector on collision-free data only, so this 
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from detectors.base import sample_steps
 from detectors.smoothed import low_pass
 from eval.bench.rollouts import arm_frames
-from eval.bench.specs import BENCHMARKS
+from eval.bench.specs import BENCHMARKS, TUNING_ARMS, tuning_spec
 from eval.cache_dirs import rollout_cache
 from eval.cli.common import seed_list
 from eval.scoring.attribution import observable
@@ -65,7 +64,7 @@ def paired(difference: np.ndarray) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train-arms", type=seed_list, default=tuple(range(900, 906)), metavar="A-B")
+    parser.add_argument("--train-arms", type=seed_list, default=TUNING_ARMS, metavar="A-B")
     parser.add_argument("--arms", type=int, default=32, help="bench-v2's first N arms to score")
     parser.add_argument("--leaderboard", type=Path, default=Path("out/leaderboard"),
                         help="a bench-v2 leaderboard's output directory (its per_arm.csv)")
@@ -75,7 +74,7 @@ def main() -> None:
     if not per_arm_path.exists():
         raise SystemExit(f"{per_arm_path} not found: run `gmmcd leaderboard --out {args.leaderboard}` first")
     bench = BENCHMARKS["bench-v2"]
-    training = replace(bench, arm_seeds=tuple(args.train_arms), tier_arms=())
+    training = tuning_spec(args.train_arms)
     parts = [labelled(fit, test) for _, fit, test in arm_frames(training.arms(), rollout_cache(), args.jobs)]
     x, y, w = (np.concatenate(p) for p in zip(*parts))
     rows = np.random.default_rng(0).choice(len(x), min(len(x), MAX_TRAINING_ROWS), replace=False)

@@ -125,3 +125,11 @@ BENCHMARKS = {
                                     test_episodes=1, test_seconds=60.0, env_id=ENV_ID_V0),
 }
 DEFAULT_BENCHMARK = "bench-v2"
+# As-built arms that no benchmark runs (theirs count from 0): where the benchmark scripts choose a detector's
+# settings and probe ideas, so that no test score ever chooses them.
+TUNING_ARMS = tuple(range(900, 906))
+
+
+def tuning_spec(arm_seeds: tuple[int, ...] = TUNING_ARMS) -> BenchmarkSpec:
+    """bench-v2's protocol (the paper tier, its pushes, its observable headline) on ``arm_seeds``, no tier map."""
+    return replace(BENCHMARKS["bench-v2"], arm_seeds=tuple(arm_seeds), tier_arms=())

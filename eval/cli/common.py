@@ -168,3 +168,14 @@ def seed_list(text: str) -> tuple[int, ...]:
 def reaction_env_arguments(args: argparse.Namespace) -> dict:
     """The react-task arguments the reaction commands share."""
     return {"trigger": args.trigger, "arm_seed": args.arm_seed, "action": args.action}
+
+
+def tuning_parser(description: str) -> argparse.ArgumentParser:
+    """A benchmark script's parser with ``--arms`` (default the tuning arms, ``eval.bench.specs.TUNING_ARMS``) and
+    ``--jobs``: the scripts that choose a detector's settings or probe an idea away from the benchmark's arms."""
+    from eval.bench.specs import TUNING_ARMS
+
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--arms", type=seed_list, default=TUNING_ARMS, metavar="A-B", help="as-built tuning arms")
+    parser.add_argument("--jobs", type=int, default=0, help="workers for the rollouts (0: one per core)")
+    return parser
