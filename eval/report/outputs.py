@@ -136,8 +136,8 @@ def detector_rocs(result: LeaderboardResult, name: str) -> dict[int, Roc]:
     return {arm: ev.roc for (d, arm), ev in result.evaluations.items() if d == name}
 
 
-def plot_roc(name: str, benchmark: str, rocs: dict[int, Roc], path: Path) -> None:
-    """One detector's ROC on every arm (``rocs``: arm -> ROC) and their mean."""
+def plot_roc(name: str, benchmark: str, rocs: dict[int, Roc], mean: np.ndarray, path: Path) -> None:
+    """One detector's ROC on every arm (``rocs``: arm -> ROC) and their ``mean`` (``mean_roc``)."""
     fig = Figure(figsize=(5, 5))
     ax = fig.subplots()
     # past ARMS_NAMED arms a colour per arm repeats and a legend entry per arm covers the plot: one grey for all
@@ -145,7 +145,7 @@ def plot_roc(name: str, benchmark: str, rocs: dict[int, Roc], path: Path) -> Non
     for k, (arm, roc) in enumerate(rocs.items()):
         label = f"arm {arm}" if named else (f"each of the {len(rocs)} arms" if k == 0 else None)
         ax.plot(roc.fpr, roc.tpr, lw=0.8, alpha=0.5, label=label, **({} if named else {"color": "0.55"}))
-    ax.plot(mean_roc(list(rocs.values())), TPR_GRID, color="k", lw=2, label="mean over arms")
+    ax.plot(mean, TPR_GRID, color="k", lw=2, label="mean over arms")
     ax.axhline(TARGET_TP, color="0.6", ls="--", lw=0.8)
     ax.plot([0, 1], [0, 1], color="0.8", lw=0.8)
     ax.set(xlabel="FP rate (by duration)", ylabel="TP rate (by duration)", title=f"{name}: ROC on {benchmark}",
@@ -303,10 +303,10 @@ def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = Fals
         images = {"cd": tmp / "cd_diagram.png", "all": tmp / "roc_all.png",
                   **{name: tmp / f"roc_{slug(name)}.png" for name in names}}
         rocs = {name: detector_rocs(result, name) for name in names}
+        means = {name: mean_roc(list(r.values())) for name, r in rocs.items()}  # once: the overlay and each plot
         tasks = {"cd": partial(stats.cd_diagram, result.ranks(), result.pairwise, images["cd"], label="FP at 90 % TP"),
-                 "all": partial(plot_all, result.name, {n: mean_roc(list(r.values())) for n, r in rocs.items()},
-                                images["all"]),
-                 **{name: partial(plot_roc, name, result.name, rocs[name], images[name]) for name in names}}
+                 "all": partial(plot_all, result.name, means, images["all"]),
+                 **{name: partial(plot_roc, name, result.name, rocs[name], means[name], images[name]) for name in names}}
         paper = paper_figure_tasks(result, tmp)  # the slowest first, so that no worker is left with one at the end
         drawn = parallel_map(_draw, [(task,) for task in (*paper.values(), *tasks.values())], jobs)
         figures = dict(zip(paper, drawn))
