@@ -25,11 +25,12 @@ from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
 from detectors import Detector, LowPassed, LowPassedGMM
+from detectors.base import joint_indices
 from detectors.gmm import bic_elbow
 from eval.bench.rollouts import arm_frames
 from eval.bench.specs import tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import tuning_parser
+from eval.cli.common import print_over_arms, tuning_parser
 from eval.scoring.evaluation import evaluate
 
 FEATURE_SETS = (("qd",), ("qd", "tau_cmd"), ("qd", "q"), ("qd", "tau_cmd", "q"))
@@ -93,7 +94,7 @@ def held_out_loglik(fit: pd.DataFrame, features: tuple[str, ...]) -> float:
     excitation run held out in turn (every m-th row of the others fitted, at most SELECTION_SAMPLES)."""
     smoothed = LowPassed(ConditionalGMM(features))._smooth(fit)
     signals = (*features, "r")
-    joints = [int(c[1:]) for c in fit.columns if c.startswith("r") and c[1:].isdigit()]
+    joints = joint_indices(fit, signals)
     scores = []
     for held in fit["episode"].unique():
         train, test = smoothed[smoothed.episode != held], smoothed[smoothed.episode == held]
@@ -122,12 +123,8 @@ def main() -> None:
             rows.append({"arm": arm.arm_seed, "detector": name, "held-out log p(r | features)": loglik,
                          "FP@TP90 %": 100 * row["fp_at_tp90"], "median delay ms": row["median_delay_ms"]})
         print(f"arm {arm.arm_seed} done", flush=True)
-    table = pd.DataFrame(rows)
-    print(f"\nbench-v2's protocol on arms {list(args.arms)}, means over arms (the feature set to pick is the one with "
-          "the highest held-out log-likelihood, a collision-free figure):")
-    print(table.drop(columns="arm").groupby("detector", sort=False).mean().round(3).to_markdown())
-    print("\nper arm, FP@TP90 %:")
-    print(table.pivot(index="arm", columns="detector", values="FP@TP90 %").round(2).to_markdown())
+    print_over_arms(pd.DataFrame(rows), f"bench-v2's protocol on arms {list(args.arms)}, means over arms (the feature "
+                    "set to pick is the one with the highest held-out log-likelihood, a collision-free figure)", digits=3)
 
 
 if __name__ == "__main__":

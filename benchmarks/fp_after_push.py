@@ -27,7 +27,7 @@ from detectors.base import joint_indices, sample_scores, sample_steps
 from eval.bench.rollouts import arm_frames
 from eval.bench.specs import tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import tuning_parser
+from eval.cli.common import print_over_arms, tuning_parser
 from eval.scoring.evaluation import evaluate
 from gmmcd_env.control.observer import DEFAULT_GAIN
 from gmmcd_env.core.durations import sample_durations
@@ -102,12 +102,9 @@ def main() -> None:
             rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
                          **share, "median delay ms": evaluation.summary["median_delay_ms"]})
         print(f"arm {arm.arm_seed} done", flush=True)
-    table = pd.DataFrame(rows)
-    print(f"\nbench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time; the shares are "
-          "of collision-free time, at the FP@TP90 threshold, which also counts unobservable collision time as neither)")
-    print(table.drop(columns="arm").groupby("detector", sort=False).mean().round(2).to_markdown())
-    print("\nper arm, FP@TP90 %:")
-    print(table.pivot(index="arm", columns="detector", values="FP@TP90 %")[list(detectors)].round(2).to_markdown())
+    print_over_arms(pd.DataFrame(rows), f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on "
+                    "observable time; the shares are of collision-free time, at the FP@TP90 threshold, which also "
+                    "counts unobservable collision time as neither)")
 
 
 if __name__ == "__main__":

@@ -7,9 +7,12 @@ import importlib
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gmmcd_env.envs.registration import ENV_ID, ENV_IDS, REACT_ENV_ID
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -179,3 +182,14 @@ def tuning_parser(description: str) -> argparse.ArgumentParser:
     parser.add_argument("--arms", type=seed_list, default=TUNING_ARMS, metavar="A-B", help="as-built tuning arms")
     parser.add_argument("--jobs", type=int, default=0, help="workers for the rollouts (0: one per core)")
     return parser
+
+
+def print_over_arms(table: pd.DataFrame, caption: str, digits: int = 2) -> None:
+    """A tuning-arm script's report of ``table`` (one row per arm and detector, columns ``arm``,
+    ``detector``, ``FP@TP90 %`` and more): each column's mean over arms, then FP@TP90 per arm, detectors in the
+    order they came."""
+    print(f"\n{caption}:")
+    print(table.drop(columns="arm").groupby("detector", sort=False).mean().round(digits).to_markdown())
+    print("\nper arm, FP@TP90 %:")
+    per_arm = table.pivot(index="arm", columns="detector", values="FP@TP90 %")
+    print(per_arm[list(dict.fromkeys(table["detector"]))].round(2).to_markdown())
