@@ -12,7 +12,8 @@ alarms on lies within 0.1 s and 0.1-0.3 s after a push, within 0.1 s before one,
 It then tries the observer's inverse: the disturbance the residual follows is, by the observer's own step,
 tau_hat_k = r_{k-1} + (r_k - r_{k-1}) / (K_O dt_k). The ``-lead`` probes are TR-lp and GMM-lp on tau_hat in
 place of r, the lead at the observer's K_O (the full inverse) and at 2 K_O (half of it), before the low-pass.
-They are probes on tuning arms only, not registered rows.
+They are probes on tuning arms only, not registered rows. GMM-lp-release (``detectors.release``), the row built on
+what this script found, is measured beside them.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from detectors import GMMDetector, LowPassed, LowPassedGMM, LowPassedTR, TotalResidual
+from detectors import FastRelease, GMMDetector, LowPassed, LowPassedGMM, LowPassedTR, TotalResidual
 from detectors.base import joint_indices, sample_scores, sample_steps
 from eval.bench.rollouts import arm_frames
 from eval.bench.specs import tuning_spec
@@ -79,7 +80,7 @@ def main() -> None:
     parser = tuning_parser(__doc__.splitlines()[0])
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
-    detectors = {"TR-lp": LowPassedTR(), "GMM-lp": LowPassedGMM(),
+    detectors = {"TR-lp": LowPassedTR(), "GMM-lp": LowPassedGMM(), "GMM-lp-release": FastRelease(),
                  "TR-lead (K_O)": Lead(TotalResidual()), "TR-lead (2 K_O)": Lead(TotalResidual(), gain=2 * DEFAULT_GAIN),
                  "GMM-lead (K_O)": Lead(GMMDetector()), "GMM-lead (2 K_O)": Lead(GMMDetector(), gain=2 * DEFAULT_GAIN)}
     rows = []

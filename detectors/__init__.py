@@ -13,6 +13,7 @@ from detectors.base import Detector, joint_indices, sample_scores
 from detectors.evidence import GMRCusum
 from detectors.gmm import GMMCV, GMMBic, GMMDetector, bic_elbow
 from detectors.gmr import GMRDetector
+from detectors.release import FastRelease
 from detectors.residual import IdentifiedFriction, NominalFriction, TotalResidual
 from detectors.smoothed import LowPassed, LowPassedAdaptiveGMM, LowPassedGMM, LowPassedIDf, LowPassedTR
 
@@ -29,6 +30,7 @@ REGISTRY: dict[str, type[Detector]] = {
     "GMR": GMRDetector,
     "GMR-cusum": GMRCusum,
     "GMM-lp-adapt": LowPassedAdaptiveGMM,
+    "GMM-lp-release": FastRelease,
 }
 
 TRACKS = ("paper", "unsupervised", "supervised")
@@ -55,7 +57,7 @@ def load_detector(spec: str) -> tuple[str, Detector]:
     return class_name, cls()
 
 
-__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "GMMBic", "GMMDetector", "GMRCusum",
+__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "FastRelease", "GMMBic", "GMMDetector", "GMRCusum",
            "GMRDetector", "IdentifiedFriction", "LowPassed", "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf",
            "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow", "joint_indices", "load_detector",
            "sample_scores"]

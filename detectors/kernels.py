@@ -130,3 +130,39 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
                 p[2], p[3], p[4] = u00 * HALF_SQRT, u01 * HALF_SQRT, u11 * HALF_SQRT
                 p[5] = math.log(w) - LOG_2PI + math.log(u00) + math.log(u11)
     return out
+
+
+@njit(cache=True)
+def _mixture_score(qd, r, packed, j):  # pragma: no cover - compiled
+    """-log rho of one joint's (qd, r) under its 2-D mixture (``packed[j]``: K x (m0, m1, u00, u01, u11, const))."""
+    peak = -np.inf
+    for c in range(packed.shape[1]):
+        d0 = qd - packed[j, c, 0]
+        y0 = d0 * packed[j, c, 2]
+        y1 = d0 * packed[j, c, 3] + (r - packed[j, c, 1]) * packed[j, c, 4]
+        peak = max(peak, packed[j, c, 5] - (y0 * y0 + y1 * y1))
+    total = 0.0
+    for c in range(packed.shape[1]):
+        d0 = qd - packed[j, c, 0]
+        y0 = d0 * packed[j, c, 2]
+        y1 = d0 * packed[j, c, 3] + (r - packed[j, c, 1]) * packed[j, c, 4]
+        total += math.exp(packed[j, c, 5] - (y0 * y0 + y1 * y1) - peak)
+    return -(peak + math.log(total))
+
+
+@njit(cache=True)
+def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_packed,
+                         units):  # pragma: no cover - compiled; tests/detectors/test_release.py checks it
+    """``detectors.release.FastRelease``'s score of one sample for two low-passed GMMs (the registered row): advance
+    each filter's (qd, r) (``slow``, ``fast``: 2 x joints) in place by its coefficient (0 at an episode's first
+    sample), then the largest over joints of min(z_slow, z_fast), each z from a mixture's -log rho
+    (``GMMDetector._pack``'s arrays, stacked joints x K x 6); ``units``: the four (median, unit) numbers of ``units_``."""
+    worst = -np.inf
+    for j in range(qd.shape[0]):
+        for state, a in ((slow, a_slow), (fast, a_fast)):
+            state[0, j] = a * state[0, j] + (1.0 - a) * qd[j]
+            state[1, j] = a * state[1, j] + (1.0 - a) * r[j]
+        z_slow = (_mixture_score(slow[0, j], slow[1, j], slow_packed, j) - units[0]) / units[1]
+        z_fast = (_mixture_score(fast[0, j], fast[1, j], fast_packed, j) - units[2]) / units[3]
+        worst = max(worst, min(z_slow, z_fast))
+    return worst

@@ -10,6 +10,7 @@ from detectors import (
     REGISTRY,
     AdaptiveGMM,
     Detector,
+    FastRelease,
     GMMDetector,
     GMRCusum,
     GMRDetector,
@@ -32,6 +33,7 @@ FITTED_ATTRIBUTES = {
     "GMR": {"joints_", "threshold_", "mixtures_", "n_components_", "bic_"},
     "GMR-cusum": {"joints_", "threshold_", "mixtures_", "n_components_", "bic_"},
     "GMM-lp-adapt": {"joints_", "threshold_", "detector_"},
+    "GMM-lp-release": {"joints_", "threshold_", "slow_", "fast_", "units_"},
 }
 
 
@@ -62,7 +64,7 @@ def test_fitted_attributes_end_in_underscore(name):
     assert FITTED_ATTRIBUTES[name] <= added
     assert all(a.endswith("_") for a in added), sorted(added)
     assert det.joints_ == [1, 2]
-    for attr in FITTED_ATTRIBUTES[name] - {"joints_", "threshold_", "detector_"}:  # per-joint attributes
+    for attr in FITTED_ATTRIBUTES[name] - {"joints_", "threshold_", "detector_", "slow_", "fast_", "units_"}:  # per joint
         assert len(getattr(det, attr)) == 2, attr
 
 
@@ -171,6 +173,10 @@ def score_the_old_way(det, data):
     that came later, their formula written out: the GMR's largest |deviation|, its CUSUM's recursion in Python."""
     if hasattr(det, "detector_"):
         return score_the_old_way(det.detector_, det._smooth(data))
+    if isinstance(det, FastRelease):  # min over the two parts' units, per joint, then the largest
+        (slow_median, slow_unit), (fast_median, fast_unit) = det.units_
+        return np.minimum((det.slow_.joint_scores(data) - slow_median) / slow_unit,
+                          (det.fast_.joint_scores(data) - fast_median) / fast_unit).max(axis=1)
     qd = data[[f"qd{j}" for j in det.joints_]].to_numpy()
     r = data[[f"r{j}" for j in det.joints_]].to_numpy()
     if isinstance(det, AdaptiveGMM):

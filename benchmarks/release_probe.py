@@ -1,0 +1,76 @@
+"""How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
+
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0]
+
+``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
+alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
+headline) on as-built tuning arms that bench-v2 never runs (by default 16: the first 6, the benchmark scripts'
+``TUNING_ARMS``, left one candidate's failure unseen) and prints FP at 90 % TP and the median delay of
+- GMM-lp on one filter of 10, 15, 20, 30 or 50 ms (the registered GMM-lp);
+- release detectors of two GMM-lp, slow 50 or 100 ms, fast 15, 20 or 30 ms;
+- at 50 and 20 ms, a fast TR or ID-f, and two TRs.
+The registered GMM-lp-release (50 / 15 ms) is the lowest mean FP at 90 % TP over the arms, candidates within 0.05
+points of the best counting as tied and the shortest median delay among them winning.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import pandas as pd
+
+from detectors import FastRelease, LowPassedGMM, LowPassedIDf, LowPassedTR
+from detectors.base import Detector
+from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.specs import ArmRuns, tuning_spec
+from eval.cache_dirs import rollout_cache
+from eval.cli.common import print_over_arms, tuning_parser
+from eval.parallel import parallel_map
+from eval.scoring.evaluation import evaluate
+
+SLOW, FAST = (0.05, 0.1), (0.015, 0.02, 0.03)  # s
+SINGLE = (0.01, 0.015, 0.02, 0.03, 0.05)  # s
+ARMS = tuple(range(900, 916))
+
+
+def candidates() -> dict[str, Detector]:
+    """GMM-lp and the release detectors the module docstring lists, by name."""
+    out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
+    for slow in SLOW:
+        for fast in FAST:
+            name = f"GMM-lp {slow * 1e3:.0f} / GMM-lp {fast * 1e3:.0f} ms"
+            out[name + (" (registered)" if (slow, fast) == (0.05, 0.015) else "")] = FastRelease(
+                LowPassedGMM(time_constant=slow), LowPassedGMM(time_constant=fast))
+    out["GMM-lp 50 / TR-lp 20 ms"] = FastRelease(fast=LowPassedTR(time_constant=0.02))
+    out["GMM-lp 50 / ID-f-lp 20 ms"] = FastRelease(fast=LowPassedIDf(time_constant=0.02))
+    out["TR-lp 50 / TR-lp 20 ms"] = FastRelease(LowPassedTR(), LowPassedTR(time_constant=0.02))
+    return out
+
+
+def arm_rows(arm: ArmRuns, paths: dict, headline: str) -> list[dict]:
+    """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
+    fit, test = load(arm.fit, paths), load(arm.test, paths)
+    rows = []
+    for name, detector in candidates().items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            evaluation = evaluate(name, detector, fit, test, headline)
+        rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
+                     "median delay ms": evaluation.summary["median_delay_ms"]})
+    return rows
+
+
+def main() -> None:
+    parser = tuning_parser(__doc__.splitlines()[0])
+    parser.set_defaults(arms=ARMS)
+    args = parser.parse_args()
+    spec = tuning_spec(args.arms)
+    arms = spec.arms()
+    paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
+    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline) for arm in arms], args.jobs)
+    print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
+                    f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
+
+
+if __name__ == "__main__":
+    main()
