@@ -33,10 +33,11 @@ def holm(p: list[float]) -> list[float]:
     return list(adjusted)
 
 
-VALUES = {  # three detectors on twelve arms: A and B close, C clearly worse
+VALUES = {  # three detectors on twelve arms: A and B close, C clearly worse; no two |differences| of a pair tie, so
+    # scipy's Wilcoxon takes its exact distribution (with ties it permutes, about 1 s a pair)
     "A": [0.70, 0.72, 0.65, 0.80, 0.75, 0.69, 0.71, 0.74, 0.68, 0.77, 0.73, 0.70],
-    "B": [0.71, 0.71, 0.67, 0.79, 0.77, 0.70, 0.70, 0.75, 0.70, 0.76, 0.74, 0.72],
-    "C": [0.80, 0.81, 0.76, 0.88, 0.84, 0.79, 0.83, 0.82, 0.80, 0.86, 0.85, 0.81],
+    "B": [0.711, 0.708, 0.673, 0.786, 0.775, 0.706, 0.693, 0.758, 0.709, 0.749, 0.743, 0.727],
+    "C": [0.801, 0.813, 0.762, 0.884, 0.847, 0.797, 0.828, 0.829, 0.802, 0.861, 0.845, 0.808],
 }
 
 

@@ -66,7 +66,8 @@ def test_ray_backend_gives_the_same_leaderboard(result, cache, local_ray, tmp_pa
 
 def test_evaluation_groups_keep_shared_fits_together():
     """An arm's detectors are split where they share no fits: the mixtures of (qd, r) in one group (every GMM
-    rule, GMR, its CUSUM), the low-passed GMMs in another, the residual rows with the smaller one; a plug-in
+    rule, GMR, its CUSUM), the low-passed GMMs (and the release pair built on GMM-lp) in another, the residual
+    rows with the smaller one; a plug-in
     without ``shared_fits`` shares nothing."""
     from detectors import REGISTRY, LowPassed
     from eval.bench.leaderboard import evaluation_groups
@@ -74,7 +75,7 @@ def test_evaluation_groups_keep_shared_fits_together():
     items = [(name, cls(), None) for name, cls in REGISTRY.items()]
     groups = [sorted(name for name, *_ in group) for group in evaluation_groups(items)]
     assert sorted(groups) == [["GMM", "GMM-bic", "GMM-cv", "GMR", "GMR-cusum"],
-                              ["GMM-lp", "GMM-lp-adapt", "ID-f", "ID-f-lp", "Nom-f", "TR", "TR-lp"]]
+                              ["GMM-lp", "GMM-lp-adapt", "GMM-lp-release", "ID-f", "ID-f-lp", "Nom-f", "TR", "TR-lp"]]
     plug_in = [("mine", object(), None), ("TR", REGISTRY["TR"](), None)]
     assert [[name for name, *_ in group] for group in evaluation_groups(plug_in)] == [["mine", "TR"]]
     wrapped = [("mine-lp", LowPassed(detector=object()), None), ("GMM", REGISTRY["GMM"](), None)]

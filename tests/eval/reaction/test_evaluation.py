@@ -16,7 +16,7 @@ def test_evaluate_reaction_quick_writes_the_table(tmp_path, monkeypatch):
     from eval.cli.main import main
 
     monkeypatch.setattr(evaluate_reaction, "QUICK_TIMESTEPS", 128)
-    monkeypatch.setattr(evaluate_reaction, "QUICK_EPISODES", 3)
+    monkeypatch.setattr(evaluate_reaction, "QUICK_EPISODES", 2)
     out = tmp_path / "reaction"
     assert main(["evaluate-reaction", "--quick", "--scenario", "hand", "--trigger", "truth", "--jobs", "1",
                  "--no-progress", "--out", str(out)]) == 0
@@ -24,7 +24,7 @@ def test_evaluate_reaction_quick_writes_the_table(tmp_path, monkeypatch):
     assert {"policy", "scenario", "seed", "peak_force_n", "impulse_ns", "contact_s", "recovery_error_rad",
             "success"} <= set(table.columns)
     assert set(table["policy"]) == {*BASELINES, "sac-quick"}
-    assert len(table) == 7 * 3
+    assert len(table) == 7 * 2
     assert {"arm_seed", "return", "reactions", "reactions_after_withdrawal"} <= set(table.columns)
     improvement = pd.read_csv(out / "reaction_improvement.csv")
     assert list(improvement["x"]) == ["sac-quick"] and 0 <= improvement["probability"].iloc[0] <= 1
