@@ -85,6 +85,7 @@ class FastRelease(Detector):
                              f"{list(self.fast_.joints_)}; both must read the same joints")
         self.joints_ = list(self.slow_.joints_)
         self._joint_index = np.asarray(self.joints_) - 1
+        self._part_signals = [d.detector_.signals for d in (self.slow_, self.fast_)]  # read once: update runs at 500 Hz
         slow, fast = self._part_scores(data)
         self.units_ = [self._unit("slow", slow.max(axis=1)), self._unit("fast", fast.max(axis=1))]
         self._units = np.array(self.units_).ravel()
@@ -140,7 +141,8 @@ class FastRelease(Detector):
         self._check_fitted()
         start = self._t is None
         step = self._sample_step(info)
-        signals = {p: np.asarray(info[DETECTOR_SIGNALS[p]], dtype=float)[self._joint_index] for p in self.signals}
+        signals = {p: np.asarray(info[DETECTOR_SIGNALS[p]], dtype=float)[self._joint_index]
+                   for p in dict.fromkeys(p for part in self._part_signals for p in part)}
         coefficients = [0.0 if start else float(np.exp(-step / d.time_constant)) for d in (self.slow_, self.fast_)]
         if self._compiled:
             from detectors.kernels import release_sample_score  # numba, loaded on first use
@@ -151,9 +153,10 @@ class FastRelease(Detector):
             return release_sample_score(signals["qd"], signals["r"], self._states["slow"], self._states["fast"],
                                         *coefficients, *self._packed, self._units)
         scores = []
-        for name, part, a in zip(("slow", "fast"), (self.slow_, self.fast_), coefficients):
+        for name, part, part_signals, a in zip(("slow", "fast"), (self.slow_, self.fast_), self._part_signals,
+                                               coefficients):
             state = {p: signals[p] if start else a * self._states[f"{name} {p}"] + (1.0 - a) * signals[p]
-                     for p in part.signals}
+                     for p in part_signals}
             self._states.update({f"{name} {p}": value for p, value in state.items()})
             scores.append(part.detector_._joint_scores({p: value[None, :] for p, value in state.items()}))
         return float(self._combine(*scores).max())
