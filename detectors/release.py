@@ -18,7 +18,7 @@ among the candidates of ``benchmarks/release_probe.py`` on the tuning arms 900-9
 lowest mean FP at 90 % TP, where candidates within 0.05 points of the best (a difference 16 arms do not resolve)
 count as tied and the shortest median delay among them wins (the numbers are in the README).
 (A first choice made on arms 900-905 alone, a fast TR, was far worse than GMM-lp on 4 of bench-v2's 32 arms, up
-to 12.5 % FP on arm 28, where the fast TR gated off a quarter of the pushes on the shoulder housing: the probe's
+to 12.5 % FP on arm 28, where it flagged 74 % of the collision time on link 2 at 90 % TP (GMM-lp 93 %): the probe's
 arms were then widened to 16, the combination made joint by joint, and the choice made again.)
 """
 
