@@ -158,11 +158,14 @@ def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_pa
     sample), then the largest over joints of min(z_slow, z_fast), each z from a mixture's -log rho
     (``GMMDetector._pack``'s arrays, stacked joints x K x 6); ``units``: the four (median, unit) numbers of ``units_``."""
     worst = -np.inf
+    finite = True
     for j in range(qd.shape[0]):
         for state, a in ((slow, a_slow), (fast, a_fast)):
             state[0, j] = a * state[0, j] + (1.0 - a) * qd[j]
             state[1, j] = a * state[1, j] + (1.0 - a) * r[j]
         z_slow = (_mixture_score(slow[0, j], slow[1, j], slow_packed, j) - units[0]) / units[1]
         z_fast = (_mixture_score(fast[0, j], fast[1, j], fast_packed, j) - units[2]) / units[3]
+        finite = finite and math.isfinite(z_slow) and math.isfinite(z_fast)
         worst = max(worst, min(z_slow, z_fast))
-    return worst
+    # a NaN in a filter stays there until reset, as in LowPassed's update: say so (max and min would drop it)
+    return worst if finite else np.nan

@@ -79,7 +79,12 @@ class FastRelease(Detector):
                                  f"memoryless detector, got {part!r}")
         with warnings.catch_warnings():  # warned above, in this detector's name
             warnings.simplefilter("ignore", CollisionInFitDataWarning)
-            self.slow_, self.fast_ = (part.fit(data) for part in parts.values())
+            for name, part in parts.items():
+                try:
+                    part.fit(data)
+                except ValueError as err:  # both parts are low-passed GMMs by default: say which one
+                    raise ValueError(f"FastRelease ({name} part): {err}") from err
+        self.slow_, self.fast_ = parts.values()
         if list(self.slow_.joints_) != list(self.fast_.joints_):
             raise ValueError(f"FastRelease: the slow detector fitted joints {list(self.slow_.joints_)}, the fast one "
                              f"{list(self.fast_.joints_)}; both must read the same joints")

@@ -114,6 +114,26 @@ def test_online_equals_offline(parts):
     np.testing.assert_allclose(online, det.score_samples(data), rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("parts", [{}, TWO_TRS])
+def test_a_nan_sample_makes_the_update_nan_until_reset(parts):
+    """As GMM-lp's own update: a NaN residual gives NaN from then on (the filter holds it), not a silent score
+    without that joint; reset starts afresh."""
+    det = FastRelease(**parts).fit(FIT)
+    info = {"qd": np.zeros(2), "residual": np.zeros(2)}
+    det.reset()
+    assert np.isfinite(det.update(None, {**info, "t": 0.0}))
+    assert np.isnan(det.update(None, {**info, "t": DT, "residual": np.array([np.nan, 0.0])}))
+    assert np.isnan(det.update(None, {**info, "t": 2 * DT, "residual": np.array([5.0, 0.0])}))
+    det.reset()
+    assert np.isfinite(det.update(None, {**info, "t": 0.0}))
+
+
+def test_a_part_that_cannot_fit_is_named():
+    """Both parts are low-passed GMMs: a fitting error says which part raised it."""
+    with pytest.raises(ValueError, match=r"FastRelease \(slow part\).*'t'"):
+        FastRelease().fit(FIT.drop(columns="t"))
+
+
 def test_registered_row_shares_gmm_lps_fits():
     """GMM-lp-release is evaluated beside GMM-lp, whose mixtures it reuses."""
     assert REGISTRY["GMM-lp-release"].track == "unsupervised"
