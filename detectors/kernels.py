@@ -70,6 +70,25 @@ def cusum(z, dt, reference):  # pragma: no cover - compiled; tests/detectors/tes
 
 
 @njit(cache=True)
+def mixture_log_density(qd, r, packed, lp):  # pragma: no cover - compiled; its callers' tests check it
+    """log rho of one joint's sample (``qd``, ``r``) under its 2-D mixture (``packed``: K x (m0, m1, u00, u01, u11,
+    const), as ``GMMDetector._pack`` stores them), the max-shifted log-sum-exp; each component's log density goes
+    into ``lp`` (K), which the adapting mixture's responsibilities read."""
+    peak = -np.inf
+    for k in range(packed.shape[0]):
+        d0 = qd - packed[k, 0]
+        d1 = r - packed[k, 1]
+        y0 = d0 * packed[k, 2]
+        y1 = d0 * packed[k, 3] + d1 * packed[k, 4]
+        lp[k] = packed[k, 5] - (y0 * y0 + y1 * y1)
+        peak = max(peak, lp[k])
+    total = 0.0
+    for k in range(packed.shape[0]):
+        total += math.exp(lp[k] - peak)
+    return peak + math.log(total)
+
+
+@njit(cache=True)
 def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):  # pragma: no cover
     """-log rho of each sample and joint (n x joints) of one episode under per-joint 2-D mixtures that follow the
     data: after each sample whose largest score over joints is at or below ``gate``, an online EM step (Cappe and
@@ -86,18 +105,7 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
     for i in range(n):
         worst = -np.inf
         for j in range(joints):
-            peak = -np.inf
-            for k in range(components):
-                d0 = qd[i, j] - packed[j, k, 0]
-                d1 = r[i, j] - packed[j, k, 1]
-                y0 = d0 * packed[j, k, 2]
-                y1 = d0 * packed[j, k, 3] + d1 * packed[j, k, 4]
-                lp[j, k] = packed[j, k, 5] - (y0 * y0 + y1 * y1)
-                peak = max(peak, lp[j, k])
-            total = 0.0
-            for k in range(components):
-                total += math.exp(lp[j, k] - peak)
-            log_rho[j] = peak + math.log(total)
+            log_rho[j] = mixture_log_density(qd[i, j], r[i, j], packed[j], lp[j])
             out[i, j] = -log_rho[j]
             worst = max(worst, -log_rho[j])
         if worst > gate or dt[i] <= 0.0:
@@ -133,24 +141,6 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
 
 
 @njit(cache=True)
-def _mixture_score(qd, r, packed, j):  # pragma: no cover - compiled
-    """-log rho of one joint's (qd, r) under its 2-D mixture (``packed[j]``: K x (m0, m1, u00, u01, u11, const))."""
-    peak = -np.inf
-    for c in range(packed.shape[1]):
-        d0 = qd - packed[j, c, 0]
-        y0 = d0 * packed[j, c, 2]
-        y1 = d0 * packed[j, c, 3] + (r - packed[j, c, 1]) * packed[j, c, 4]
-        peak = max(peak, packed[j, c, 5] - (y0 * y0 + y1 * y1))
-    total = 0.0
-    for c in range(packed.shape[1]):
-        d0 = qd - packed[j, c, 0]
-        y0 = d0 * packed[j, c, 2]
-        y1 = d0 * packed[j, c, 3] + (r - packed[j, c, 1]) * packed[j, c, 4]
-        total += math.exp(packed[j, c, 5] - (y0 * y0 + y1 * y1) - peak)
-    return -(peak + math.log(total))
-
-
-@njit(cache=True)
 def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_packed,
                          units):  # pragma: no cover - compiled; tests/detectors/test_release.py checks it
     """``detectors.release.FastRelease``'s score of one sample for two low-passed GMMs (the registered row): advance
@@ -159,12 +149,13 @@ def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_pa
     (``GMMDetector._pack``'s arrays, stacked joints x K x 6); ``units``: the four (median, unit) numbers of ``units_``."""
     worst = -np.inf
     finite = True
+    lp = np.empty(max(slow_packed.shape[1], fast_packed.shape[1]))
     for j in range(qd.shape[0]):
         for state, a in ((slow, a_slow), (fast, a_fast)):
             state[0, j] = a * state[0, j] + (1.0 - a) * qd[j]
             state[1, j] = a * state[1, j] + (1.0 - a) * r[j]
-        z_slow = (_mixture_score(slow[0, j], slow[1, j], slow_packed, j) - units[0]) / units[1]
-        z_fast = (_mixture_score(fast[0, j], fast[1, j], fast_packed, j) - units[2]) / units[3]
+        z_slow = (-mixture_log_density(slow[0, j], slow[1, j], slow_packed[j], lp) - units[0]) / units[1]
+        z_fast = (-mixture_log_density(fast[0, j], fast[1, j], fast_packed[j], lp) - units[2]) / units[3]
         finite = finite and math.isfinite(z_slow) and math.isfinite(z_fast)
         worst = max(worst, min(z_slow, z_fast))
     # a NaN in a filter stays there until reset, as in LowPassed's update: say so (max and min would drop it)

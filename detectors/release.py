@@ -90,7 +90,9 @@ class FastRelease(Detector):
                              f"{list(self.fast_.joints_)}; both must read the same joints")
         self.joints_ = list(self.slow_.joints_)
         self._joint_index = np.asarray(self.joints_) - 1
-        self._part_signals = [d.detector_.signals for d in (self.slow_, self.fast_)]  # read once: update runs at 500 Hz
+        # read once: update runs at 500 Hz
+        self._part_signals = [d.detector_.signals for d in (self.slow_, self.fast_)]
+        self._signals_read = tuple(dict.fromkeys(p for part in self._part_signals for p in part))
         slow, fast = self._part_scores(data)
         self.units_ = [self._unit("slow", slow.max(axis=1)), self._unit("fast", fast.max(axis=1))]
         self._units = np.array(self.units_).ravel()
@@ -146,8 +148,7 @@ class FastRelease(Detector):
         self._check_fitted()
         start = self._t is None
         step = self._sample_step(info)
-        signals = {p: np.asarray(info[DETECTOR_SIGNALS[p]], dtype=float)[self._joint_index]
-                   for p in dict.fromkeys(p for part in self._part_signals for p in part)}
+        signals = {p: np.asarray(info[DETECTOR_SIGNALS[p]], dtype=float)[self._joint_index] for p in self._signals_read}
         coefficients = [0.0 if start else float(np.exp(-step / d.time_constant)) for d in (self.slow_, self.fast_)]
         if self._compiled:
             from detectors.kernels import release_sample_score  # numba, loaded on first use
