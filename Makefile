@@ -8,12 +8,14 @@ BIN := $(VENV)/bin
 setup: $(VENV)/.installed
 
 # torch==2.13.0 first: it is the CPU build this machine has on disk; any other torch request would
-# download a multi-GB CUDA build when stable-baselines3 pulls torch in.
+# download a multi-GB CUDA build when stable-baselines3 pulls torch in. Then `gmmcd compile` puts the numba
+# kernels into numba's cache, as installing a package builds its C extensions: the first run would pay it otherwise.
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0
 	$(BIN)/pip install -q -e ".[dev,rl,minari,ray]"
+	$(BIN)/gmmcd compile
 	touch $@
 
 leaderboard: setup

@@ -16,10 +16,10 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from eval.cli import collect, demo, evaluate, evaluate_reaction, figures, leaderboard, train_reaction
+from eval.cli import collect, demo, evaluate, evaluate_reaction, figures, leaderboard, precompile, train_reaction
 from eval.cli.common import HelpFormatter
 
-COMMANDS = (demo, collect, leaderboard, evaluate, figures, train_reaction, evaluate_reaction)
+COMMANDS = (demo, collect, leaderboard, evaluate, figures, train_reaction, evaluate_reaction, precompile)
 
 
 def build_parser() -> argparse.ArgumentParser:
