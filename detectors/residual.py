@@ -12,6 +12,8 @@ joint's collision-free spread", which is what per-joint thresholds tuned on the 
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -71,6 +73,9 @@ class IdentifiedFriction(_NormalisedResidual):
 
     def _fit_expected(self, x: dict[str, np.ndarray]) -> None:
         self.friction_ = [self._identify(x["qd"][:, j], x["r"][:, j]) for j in range(x["qd"].shape[1])]
+        # the same parameters as arrays over the joints, for one sample at a time (see _expected)
+        self._friction_by_joint = StribeckParams(*(np.array([getattr(f, field.name) for f in self.friction_])
+                                                   for field in fields(StribeckParams)))
 
     def _identify(self, qd: np.ndarray, r: np.ndarray) -> StribeckParams:
         p = self.initial
@@ -86,4 +91,6 @@ class IdentifiedFriction(_NormalisedResidual):
         return unpack(fit.x)
 
     def _expected(self, qd: np.ndarray) -> np.ndarray:
+        if len(qd) == 1:  # the online update's one sample: one call over the joints rather than one per joint (the
+            return -stribeck_torque(qd, self._friction_by_joint)  # calls, not the arithmetic, cost its 30 us)
         return -np.column_stack([stribeck_torque(qd[:, j], f) for j, f in enumerate(self.friction_)])
