@@ -7,7 +7,9 @@ where the residual still decays: the momentum observer follows the disturbance w
 1/K_O = 20 ms (dr/dt = K_O (tau_dist - r); ``gmmcd_env.control.observer``) and the rows' low-pass adds 50 ms.
 This runs bench-v2's protocol (the paper tier, its pushes, the observable headline) on as-built tuning arms
 that bench-v2 never runs and prints, per detector, FP at 90 % TP and how much of the collision-free time it
-alarms on lies within 0.1 s and 0.1-0.3 s after a push, within 0.1 s before one, and elsewhere.
+alarms on lies within 0.1 s and 0.1-0.3 s after a push, within 0.1 s before one, and elsewhere; and of the first,
+how much has the push still acting below the label's 1.5 N, and how much follows a hard push (``PushConfig``'s
+fast onsets and releases).
 
 It then tries the observer's inverse: the disturbance the residual follows is, by the observer's own step,
 tau_hat_k = r_{k-1} + (r_k - r_{k-1}) / (K_O dt_k). The ``-lead`` probes are TR-lp and GMM-lp on tau_hat in
@@ -96,8 +98,12 @@ def main() -> None:
             since, until = time_to_pushes(test["t"].to_numpy(), test["episode"].to_numpy(), truth)
             false = (score >= evaluation.threshold) & ~truth
             free = weight[~truth].sum()
+            still_pushed = test["f_ext"].to_numpy() > 0.0  # a push below the label's 1.5 N, still acting
+            last_kind = test["push_kind"].astype(str).replace("", np.nan).ffill().to_numpy()  # the latest push's
             share = {f"{label} %": 100 * weight[false & where].sum() / free for label, where in (
-                ("after <0.1 s", since < AFTER), ("after 0.1-0.3 s", (since >= AFTER) & (since < LATE_AFTER)),
+                ("after <0.1 s", since < AFTER), ("of which force > 0", (since < AFTER) & still_pushed),
+                ("of which after a hard push", (since < AFTER) & (last_kind == "hard")),
+                ("after 0.1-0.3 s", (since >= AFTER) & (since < LATE_AFTER)),
                 ("before <0.1 s", (until < BEFORE) & (since >= LATE_AFTER)),
                 ("elsewhere", (since >= LATE_AFTER) & (until >= BEFORE)))}
             rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],

@@ -1,6 +1,6 @@
 """How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
 
-    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0]
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead]
 
 ``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
 alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
@@ -8,7 +8,10 @@ headline) on as-built tuning arms that bench-v2 never runs (by default 16: the f
 ``TUNING_ARMS``, left one candidate's failure unseen) and prints FP at 90 % TP and the median delay of
 - GMM-lp on one filter of 10, 15, 20, 30 or 50 ms (the registered GMM-lp);
 - release detectors of two GMM-lp, slow 50 or 100 ms, fast 15, 20 or 30 ms;
-- at 50 and 20 ms, a fast TR or ID-f, and two TRs.
+- at 50 and 20 ms, a fast TR or ID-f, and two TRs;
+- with ``--lead``, the release by the observer's inverse (``fp_after_push.Lead``: the disturbance the residual
+  follows, r + (dr/dt) / K_O, without the observer's 20 ms lag): a fast TR on it low-passed at 5, 10 or 15 ms (and
+  at 10 ms with half the lead, 2 K_O), a fast GMM at 10 or 15 ms, a fast ID-f at 10 ms (probes, not registered).
 The registered GMM-lp-release (50 / 15 ms) is the lowest mean FP at 90 % TP over the arms, candidates within 0.05
 points of the best counting as tied and the shortest median delay among them winning.
 """
@@ -18,8 +21,9 @@ from __future__ import annotations
 import warnings
 
 import pandas as pd
+from fp_after_push import Lead  # this script's directory is on the path
 
-from detectors import FastRelease, LowPassedGMM, LowPassedIDf, LowPassedTR
+from detectors import FastRelease, GMMDetector, IdentifiedFriction, LowPassedGMM, LowPassedIDf, LowPassedTR, TotalResidual
 from detectors.base import Detector
 from eval.bench.rollouts import ensure_rollouts, load
 from eval.bench.specs import ArmRuns, tuning_spec
@@ -27,14 +31,15 @@ from eval.cache_dirs import rollout_cache
 from eval.cli.common import print_over_arms, tuning_parser
 from eval.parallel import parallel_map
 from eval.scoring.evaluation import evaluate
+from gmmcd_env.control.observer import DEFAULT_GAIN
 
 SLOW, FAST = (0.05, 0.1), (0.015, 0.02, 0.03)  # s
 SINGLE = (0.01, 0.015, 0.02, 0.03, 0.05)  # s
 ARMS = tuple(range(900, 916))
 
 
-def candidates() -> dict[str, Detector]:
-    """GMM-lp and the release detectors the module docstring lists, by name."""
+def candidates(lead: bool = False) -> dict[str, Detector]:
+    """GMM-lp and the release detectors the module docstring lists, by name (``lead``: with the lead probes)."""
     out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
     for slow in SLOW:
         for fast in FAST:
@@ -44,14 +49,21 @@ def candidates() -> dict[str, Detector]:
     out["GMM-lp 50 / TR-lp 20 ms"] = FastRelease(fast=LowPassedTR(time_constant=0.02))
     out["GMM-lp 50 / ID-f-lp 20 ms"] = FastRelease(fast=LowPassedIDf(time_constant=0.02))
     out["TR-lp 50 / TR-lp 20 ms"] = FastRelease(LowPassedTR(), LowPassedTR(time_constant=0.02))
+    if lead:
+        for tc in (0.005, 0.01, 0.015):
+            out[f"GMM-lp 50 / TR-lead {tc * 1e3:.0f} ms"] = FastRelease(fast=Lead(TotalResidual(), tc))
+        out["GMM-lp 50 / TR-lead 10 ms (2 K_O)"] = FastRelease(fast=Lead(TotalResidual(), 0.01, gain=2 * DEFAULT_GAIN))
+        for tc in (0.01, 0.015):
+            out[f"GMM-lp 50 / GMM-lead {tc * 1e3:.0f} ms"] = FastRelease(fast=Lead(GMMDetector(), tc))
+        out["GMM-lp 50 / ID-f-lead 10 ms"] = FastRelease(fast=Lead(IdentifiedFriction(), 0.01))
     return out
 
 
-def arm_rows(arm: ArmRuns, paths: dict, headline: str) -> list[dict]:
+def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
     rows = []
-    for name, detector in candidates().items():
+    for name, detector in candidates(lead).items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             evaluation = evaluate(name, detector, fit, test, headline)
@@ -63,11 +75,12 @@ def arm_rows(arm: ArmRuns, paths: dict, headline: str) -> list[dict]:
 def main() -> None:
     parser = tuning_parser(__doc__.splitlines()[0])
     parser.set_defaults(arms=ARMS)
+    parser.add_argument("--lead", action="store_true", help="also the release by the observer's inverse (probes)")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     arms = spec.arms()
     paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
-    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline) for arm in arms], args.jobs)
+    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead) for arm in arms], args.jobs)
     print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
                     f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
 
