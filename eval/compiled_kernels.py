@@ -1,7 +1,7 @@
 """Compile every numba kernel into numba's on-disk cache ahead of the first real run.
 
 The simulator's and the detectors' kernels are compiled with ``cache=True``: the first process that calls one
-compiles it (about 6 s for all of them on one core) and every later process loads it from ``__pycache__``. A fresh
+compiles it (about 8 s for all of them on one core here) and every later process loads it from ``__pycache__``. A fresh
 clone would pay that inside its first benchmark, once per pool worker, so ``make setup`` runs ``gmmcd compile``
 instead, as a package with C extensions builds them when it is installed. The kernels are reached through the code
 that uses them (a short rollout, then every registered detector evaluated offline and updated online), so that each
