@@ -45,9 +45,17 @@ STEP_COMPONENTS = [
     ("recording (collect: arrays, DataFrame)", ("record", "rollout", "frame_of", "DataFrame", "concat"), ""),
     ("Gymnasium wrappers", ("step",), "gymnasium"),
 ]
+# Fitting: the first three are contexts, which keep every frame below them (their own EM fits included), so that the
+# mixtures fitted for GMM-cv's folds, on low-passed signals and for GMM-lp-release's fast part are told apart from the
+# candidates on (qd, r) the other GMM rows share.
+CONTEXTS = ("GMM-cv's held-out folds", "GMM-lp-release: its fast part's fits (15 ms), its units",
+            "low-passed GMMs' fits (50 ms: GMM-lp, GMM-lp-adapt)")
 FIT_COMPONENTS = [
-    ("GMM-cv's held-out folds", ("_held_out_loglik",), ""),
-    ("GMM fits (K = 1..8 per joint, shared by GMM, GMM-bic, GMM-cv)", ("GaussianMixture.fit", "fit"), "sklearn"),
+    (CONTEXTS[0], ("_held_out_loglik",), "gmm"),
+    (CONTEXTS[1], ("FastRelease.fit",), "release"),
+    (CONTEXTS[2], ("LowPassedGMM.fit", "LowPassedAdaptiveGMM.fit"), "smoothed"),
+    ("GMM fits on (qd, r) (K = 1..8 per joint, shared by GMM, GMM-bic, GMM-cv, GMR, GMR-cusum)",
+     ("GaussianMixture.fit", "fit"), "sklearn"),
     ("GMM: BIC of the candidates", ("bic",), "sklearn"),
     ("ID-f: friction identification (least squares)", ("_identify",), "residual"),
     ("scoring: detector scores on the test runs", ("score_samples", "joint_scores", "sample_scores", "_joint_scores"), ""),
@@ -57,13 +65,14 @@ FIT_COMPONENTS = [
 
 
 def component_shares(profiler: Profiler, components) -> tuple[dict[str, float], float]:
-    """Seconds per component (the innermost matching frame of each sample's stack) and the total."""
+    """Seconds per component (the innermost matching frame of each sample's stack, or the outermost context) and the
+    total."""
     totals: dict[str, float] = defaultdict(float)
     root = profiler.last_session.root_frame()
 
     def visit(frame, owner: str | None) -> None:
-        for label, names, file in components:
-            name = frame.function or ""
+        for label, names, file in ([] if owner in CONTEXTS else components):
+            name = f"{frame.class_name}.{frame.function}" if frame.class_name else (frame.function or "")
             if any(name == n or name.endswith("." + n) for n in names) and file in (frame.file_path or ""):
                 owner = label
                 break
