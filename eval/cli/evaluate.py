@@ -34,7 +34,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
     from eval.bench.leaderboard import LeaderboardResult
     from eval.output_dir import check_output_dir
-    from eval.report.outputs import markdown_table, write_outputs
+    from eval.report.outputs import write_outputs
+    from eval.report.tables import markdown_table
     from eval.scoring.evaluation import evaluate
 
     if args.out:

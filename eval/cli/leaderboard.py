@@ -24,7 +24,8 @@ def leaderboard_command(args: argparse.Namespace) -> int:
     from eval.bench.leaderboard import run_leaderboard
     from eval.bench.specs import BENCHMARKS, DEFAULT_BENCHMARK
     from eval.output_dir import check_output_dir
-    from eval.report.outputs import markdown_table, write_outputs
+    from eval.report.outputs import write_outputs
+    from eval.report.tables import markdown_table
 
     check_output_dir(args.out, args.force)
     spec = BENCHMARKS[args.benchmark or (f"{DEFAULT_BENCHMARK}-quick" if args.quick else DEFAULT_BENCHMARK)]

@@ -6,7 +6,7 @@
   detector's score against its threshold with TP, FP and FN time shaded (alarm = score >= threshold, the
   convention of ``Roc.threshold_at_tp``; every sample stands for its ``sample_durations``).
 - Fig. 6, ``fig6_roc_band``: per detector the mean ROC over arms (vertical averaging, as
-  ``eval.report.outputs.mean_roc``) with a percentile-bootstrap confidence band of that mean over arms.
+  ``eval.report.roc_plots.mean_roc``) with a percentile-bootstrap confidence band of that mean over arms.
 
 Each ``fig*`` function builds its Figure with the matching ``*_figure`` function (matplotlib's object API,
 no pyplot state; tests inspect those) and writes it as one PNG.
@@ -47,7 +47,7 @@ STRIBECK_SPAN = 5.0  # friction curves are sampled densely within this many Stri
 SLACK = 1e-6  # of a sample period: Fig. 5's window edges and sample times closer than this count as equal (round-off)
 LOG_DECADES = 1.0  # Fig. 5 draws a score's axis logarithmic when it peaks this many decades above the threshold
 OUTCOMES = {"TP": "tab:green", "FP": "tab:red", "FN": "tab:orange"}
-TPR_GRID = np.linspace(0.0, 1.0, 101)  # the TP rates of mean ROCs (Fig. 6, and eval.report.outputs's)
+TPR_GRID = np.linspace(0.0, 1.0, 101)  # the TP rates of mean ROCs (Fig. 6, and eval.report.roc_plots's)
 BOOTSTRAP_RESAMPLES = 9999
 
 

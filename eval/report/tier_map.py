@@ -13,7 +13,9 @@ from matplotlib.figure import Figure
 from eval.bench.leaderboard import LeaderboardResult
 from eval.bench.tier_map import TierMap, tier_map
 from eval.output_dir import output_dir
-from eval.report.outputs import columns_shown, image_tag, readable, with_ci, write_outputs
+from eval.report.html_report import image_tag
+from eval.report.outputs import write_outputs
+from eval.report.tables import columns_shown, readable, with_ci
 
 
 def cell(mean: float, low: float, high: float, points: bool = False) -> str:
