@@ -8,8 +8,8 @@ where the residual still decays: the momentum observer follows the disturbance w
 This runs bench-v2's protocol (the paper tier, its pushes, the observable headline) on as-built tuning arms
 that bench-v2 never runs and prints, per detector, FP at 90 % TP and how much of the collision-free time it
 alarms on lies within 0.1 s and 0.1-0.3 s after a push, within 0.1 s before one, and elsewhere; and of the first,
-how much has the push still acting below the label's 1.5 N, and how much follows a hard push (``PushConfig``'s
-fast onsets and releases).
+how much has the push still acting below the label's 1.5 N, and how much has its force gone after a hard push
+(``PushConfig``'s fast onsets and releases).
 
 It then tries the observer's inverse: the disturbance the residual follows is, by the observer's own step,
 tau_hat_k = r_{k-1} + (r_k - r_{k-1}) / (K_O dt_k). The ``-lead`` probes are TR-lp and GMM-lp on tau_hat in
@@ -102,7 +102,7 @@ def main() -> None:
             last_kind = test["push_kind"].astype(str).replace("", np.nan).ffill().to_numpy()  # the latest push's
             share = {f"{label} %": 100 * weight[false & where].sum() / free for label, where in (
                 ("after <0.1 s", since < AFTER), ("of which force > 0", (since < AFTER) & still_pushed),
-                ("of which after a hard push", (since < AFTER) & (last_kind == "hard")),
+                ("of which force gone, after a hard push", (since < AFTER) & ~still_pushed & (last_kind == "hard")),
                 ("after 0.1-0.3 s", (since >= AFTER) & (since < LATE_AFTER)),
                 ("before <0.1 s", (until < BEFORE) & (since >= LATE_AFTER)),
                 ("elsewhere", (since >= LATE_AFTER) & (until >= BEFORE)))}

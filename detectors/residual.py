@@ -73,7 +73,8 @@ class IdentifiedFriction(_NormalisedResidual):
 
     def _fit_expected(self, x: dict[str, np.ndarray]) -> None:
         self.friction_ = [self._identify(x["qd"][:, j], x["r"][:, j]) for j in range(x["qd"].shape[1])]
-        # the same parameters as arrays over the joints, for one sample at a time (see _expected)
+        # the same parameters with each field an array over the joints (stribeck_torque broadcasts), for one sample
+        # at a time (see _expected)
         self._friction_by_joint = StribeckParams(*(np.array([getattr(f, field.name) for f in self.friction_])
                                                    for field in fields(StribeckParams)))
 
@@ -91,6 +92,8 @@ class IdentifiedFriction(_NormalisedResidual):
         return unpack(fit.x)
 
     def _expected(self, qd: np.ndarray) -> np.ndarray:
-        if len(qd) == 1:  # the online update's one sample: one call over the joints rather than one per joint (the
-            return -stribeck_torque(qd, self._friction_by_joint)  # calls, not the arithmetic, cost its 30 us)
+        # the online update's one sample: one call over the joints rather than one per joint (the calls, not the
+        # arithmetic, cost its 30 us); more rows, as the benchmarks score them: one column at a time, as before
+        if len(qd) == 1:
+            return -stribeck_torque(qd, self._friction_by_joint)
         return -np.column_stack([stribeck_torque(qd[:, j], f) for j, f in enumerate(self.friction_)])

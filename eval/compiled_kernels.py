@@ -1,28 +1,32 @@
 """Compile every numba kernel into numba's on-disk cache ahead of the first real run.
 
 The simulator's and the detectors' kernels are compiled with ``cache=True``: the first process that calls one
-compiles it (about 8 s for all of them on one core here) and every later process loads it from ``__pycache__``. A fresh
-clone would pay that inside its first benchmark, once per pool worker, so ``make setup`` runs ``gmmcd compile``
-instead, as a package with C extensions builds them when it is installed. The kernels are reached through the code
-that uses them (a short rollout, then every registered detector evaluated offline and updated online), so that each
-is compiled for the argument types the real runs pass.
+compiles it (about 8 s for all of them on one core here) and every later process loads it from numba's cache
+(``__pycache__`` beside the source, or numba's user-wide or ``NUMBA_CACHE_DIR`` directory where that is not
+writable). A fresh clone would pay that inside its first benchmark, once per pool worker, so ``make setup`` runs
+``gmmcd compile`` instead, as a package with C extensions builds them when it is installed. The kernels are reached
+through the code that runs them: a leaderboard of every registered detector on a short benchmark (its rollouts
+written and read back as the real ones are), then each fitted detector updated online, so that each kernel is
+compiled for the argument types the real runs pass.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
+import tempfile
 import warnings
+from dataclasses import replace
 from pathlib import Path
+
+from numba.core.registry import CPUDispatcher
 
 COMPILED_PACKAGES = ("gmmcd_env", "detectors")
 ONLINE_STEPS = 5
 
 
-def kernels() -> dict[str, object]:
+def kernels() -> dict[str, CPUDispatcher]:
     """Every numba dispatcher defined in ``COMPILED_PACKAGES``, by its qualified name."""
-    from numba.core.registry import CPUDispatcher
-
     found = {}
     for package_name in COMPILED_PACKAGES:
         package = importlib.import_module(package_name)
@@ -34,31 +38,35 @@ def kernels() -> dict[str, object]:
     return found
 
 
-def uncached_kernels() -> list[str]:
-    """The kernels of ``kernels()`` that numba's on-disk cache holds no index for (never compiled here yet)."""
-    # numba has no public way to ask whether a function is cached; its FunctionCache knows the index file's path
-    return [name for name, kernel in kernels().items() if not Path(kernel._cache._cache_file._index_path).exists()]
+def compile_kernels() -> dict[str, int]:
+    """Run every kernel through its callers, compiling it or loading it from the cache; return how many kernels were
+    compiled here (numba's cache missed them), how many loaded, and how many ran only inside other kernels."""
+    from sklearn.exceptions import ConvergenceWarning
 
-
-def compile_kernels() -> list[str]:
-    """Run each kernel once through its callers, compiling or loading it; return ``uncached_kernels()`` after that
-    (empty: every kernel is in the cache)."""
-    import gmmcd_env
-    from detectors import REGISTRY
-    from eval.scoring.evaluation import evaluate
+    from detectors import REGISTRY, load_detector
+    from eval.bench.leaderboard import run_leaderboard
+    from eval.bench.rollouts import load
+    from eval.bench.specs import BENCHMARKS, DEFAULT_BENCHMARK
     from gmmcd_env.core.constants import N_JOINTS
     from gmmcd_env.core.signals import DETECTOR_SIGNALS
 
-    fit = gmmcd_env.collect(episodes=2, seed=0, trajectory="excitation", pushes=False, episode_seconds=1.0)
-    test = gmmcd_env.collect(episodes=1, seed=3, episode_seconds=3.0)  # the first push comes after 1 s
+    spec = replace(BENCHMARKS[DEFAULT_BENCHMARK], name="warm-up", arm_seeds=(0,), tier_arms=(),
+                   fit_excitation_seeds=(0, 1), fit_seconds=0.5, test_episodes=1, test_seconds=3.0, headline="all")
+    detectors = [load_detector(name) for name in REGISTRY]
+    with tempfile.TemporaryDirectory() as cache, warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)  # mixtures of 1000 samples: beside the point here
+        result = run_leaderboard(spec, detectors, Path(cache), jobs=1, progress=False)
+        test = load(result.arms[0].test, result.paths)
     columns = {key: [f"{prefix}{i}" for i in range(1, N_JOINTS + 1)] for prefix, key in DETECTOR_SIGNALS.items()}
     infos = [{"t": float(test["t"].iloc[k]), **{key: test[c].iloc[k].to_numpy(float) for key, c in columns.items()}}
              for k in range(ONLINE_STEPS)]  # as the env hands them over
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # tiny fits: unconverged mixtures and such are beside the point here
-        for name, cls in REGISTRY.items():
-            model = evaluate(name, cls(), fit, test).model
-            model.reset()
-            for info in infos:
-                model.update(None, info)
-    return uncached_kernels()
+    for evaluation in result.evaluations.values():
+        evaluation.model.reset()
+        for info in infos:
+            evaluation.model.update(None, info)
+    counts = {"compiled": 0, "loaded": 0, "inside other kernels": 0}
+    for kernel in kernels().values():
+        stats = kernel.stats
+        key = "compiled" if stats.cache_misses else "loaded" if stats.cache_hits else "inside other kernels"
+        counts[key] += 1
+    return counts

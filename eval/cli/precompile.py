@@ -9,15 +9,13 @@ from eval.cli.common import HelpFormatter
 
 
 def compile_command(args: argparse.Namespace) -> int:
-    """Compile (or load) every kernel through its callers; fail if one is left out of the cache."""
-    from eval.compiled_kernels import compile_kernels, kernels
+    """Run every kernel through its callers, compiling what numba's cache does not hold yet."""
+    from eval.compiled_kernels import compile_kernels
 
     start = time.perf_counter()
-    missing = compile_kernels()
-    if missing:
-        print(f"gmmcd compile: error: not in numba's cache after the warm-up: {', '.join(missing)}")
-        return 1
-    print(f"gmmcd compile: {len(kernels())} kernels in numba's cache ({time.perf_counter() - start:.0f} s)")
+    counts = compile_kernels()
+    print(f"gmmcd compile: {sum(counts.values())} kernels: " + ", ".join(f"{n} {what}" for what, n in counts.items())
+          + f" ({time.perf_counter() - start:.0f} s)")
     return 0
 
 

@@ -50,6 +50,7 @@ def with_ci(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def too_small(table: pd.DataFrame) -> str:
+    """The warning for a leaderboard of fewer arms than its statistics need."""
     arms = int(table.arms.max()) if len(table) else 0
     return (f"Too small to rank: {arms} arm(s), below the {MIN_ARMS_TO_RANK} the statistics need; "
             "the CIs (n/a below 3 arms) show how little it resolves.")
@@ -61,6 +62,7 @@ def observable_headline(table: pd.DataFrame) -> bool:
 
 
 def columns_shown(table: pd.DataFrame) -> list[str]:
+    """The columns a reader sees, for the table's kind of headline."""
     return COLUMNS_SHOWN_OBSERVABLE if observable_headline(table) else COLUMNS_SHOWN
 
 
