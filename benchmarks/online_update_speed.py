@@ -18,17 +18,9 @@ import warnings
 
 import gmmcd_env
 from detectors import REGISTRY
-from gmmcd_env.core.signals import DETECTOR_SIGNALS
+from gmmcd_env.data.infos import infos_of
 
 LIMIT_US = 50.0
-
-
-def infos_of(frame) -> list[dict]:
-    """The info dicts of a collected frame's rows, as the env builds them (fresh arrays per step)."""
-    per_joint = {key: frame[[f"{prefix}{i}" for i in range(1, 5)]].to_numpy()
-                 for prefix, key in DETECTOR_SIGNALS.items() if f"{prefix}1" in frame}
-    t = frame["t"].to_numpy()
-    return [{"t": t[k], **{key: values[k].copy() for key, values in per_joint.items()}} for k in range(len(frame))]
 
 
 def main() -> None:

@@ -45,21 +45,16 @@ def compile_kernels() -> dict[str, int]:
 
     from detectors import REGISTRY, load_detector
     from eval.bench.leaderboard import run_leaderboard
-    from eval.bench.rollouts import load
     from eval.bench.specs import BENCHMARKS, DEFAULT_BENCHMARK
-    from gmmcd_env.core.constants import N_JOINTS
-    from gmmcd_env.core.signals import DETECTOR_SIGNALS
+    from gmmcd_env.data.infos import infos_of
 
     spec = replace(BENCHMARKS[DEFAULT_BENCHMARK], name="warm-up", arm_seeds=(0,), tier_arms=(),
                    fit_excitation_seeds=(0, 1), fit_seconds=0.5, test_episodes=1, test_seconds=3.0, headline="all")
     detectors = [load_detector(name) for name in REGISTRY]
     with tempfile.TemporaryDirectory() as cache, warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConvergenceWarning)  # mixtures of 1000 samples: beside the point here
+        warnings.simplefilter("ignore", ConvergenceWarning)  # mixtures of 500 samples: beside the point here
         result = run_leaderboard(spec, detectors, Path(cache), jobs=1, progress=False)
-        test = load(result.arms[0].test, result.paths)
-    columns = {key: [f"{prefix}{i}" for i in range(1, N_JOINTS + 1)] for prefix, key in DETECTOR_SIGNALS.items()}
-    infos = [{"t": float(test["t"].iloc[k]), **{key: test[c].iloc[k].to_numpy(float) for key, c in columns.items()}}
-             for k in range(ONLINE_STEPS)]  # as the env hands them over
+        infos = infos_of(result.arm_data(spec.arm_seeds[0])[1])[:ONLINE_STEPS]
     for evaluation in result.evaluations.values():
         evaluation.model.reset()
         for info in infos:
