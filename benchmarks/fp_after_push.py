@@ -14,8 +14,8 @@ how much has the push still acting below the label's 1.5 N, and how much has its
 It then tries the observer's inverse: the disturbance the residual follows is, by the observer's own step,
 tau_hat_k = r_{k-1} + (r_k - r_{k-1}) / (K_O dt_k). The ``-lead`` probes are TR-lp and GMM-lp on tau_hat in
 place of r, the lead at the observer's K_O (the full inverse) and at 2 K_O (half of it), before the low-pass.
-They are probes on tuning arms only, not registered rows. GMM-lp-release (``detectors.release``), the row built on
-what this script found, is measured beside them.
+They are probes on tuning arms only, not registered rows. GMM-lp-release (``detectors.release``) and GMM-lp-decay
+(``detectors.free_decay``), the rows built on what this script found, are measured beside them.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from detectors import FastRelease, GMMDetector, LowPassed, LowPassedGMM, LowPassedTR, TotalResidual
+from detectors import FastRelease, FreeDecayRelease, GMMDetector, LowPassed, LowPassedGMM, LowPassedTR, TotalResidual
 from detectors.base import joint_indices, sample_scores, sample_steps
 from eval.bench.rollouts import arm_frames
 from eval.bench.specs import tuning_spec
@@ -83,6 +83,7 @@ def main() -> None:
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     detectors = {"TR-lp": LowPassedTR(), "GMM-lp": LowPassedGMM(), "GMM-lp-release": FastRelease(),
+                 "GMM-lp-decay": FreeDecayRelease(),
                  "TR-lead (K_O)": Lead(TotalResidual()), "TR-lead (2 K_O)": Lead(TotalResidual(), gain=2 * DEFAULT_GAIN),
                  "GMM-lead (K_O)": Lead(GMMDetector()), "GMM-lead (2 K_O)": Lead(GMMDetector(), gain=2 * DEFAULT_GAIN)}
     rows = []

@@ -1,19 +1,25 @@
 """How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
 
-    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead]
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay]
 
 ``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
 alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
 headline) on as-built tuning arms that bench-v2 never runs (by default 16: the first 6, the benchmark scripts'
 ``TUNING_ARMS``, left one candidate's failure unseen) and prints FP at 90 % TP and the median delay of
 - GMM-lp on one filter of 10, 15, 20, 30 or 50 ms (the registered GMM-lp);
-- release detectors of two GMM-lp, slow 50 or 100 ms, fast 15, 20 or 30 ms;
+- release detectors of two GMM-lp, slow 50 or 100 ms, fast 5, 7.5, 10, 15, 20 or 30 ms (5-10 ms added on 2026-12-21);
 - at 50 and 20 ms, a fast TR or ID-f, and two TRs;
 - with ``--lead``, the release by the observer's inverse (``fp_after_push.Lead``: the disturbance the residual
   follows, r + (dr/dt) / K_O, without the observer's 20 ms lag): a fast TR on it low-passed at 5, 10 or 15 ms (and
   at 10 ms with half the lead, 2 K_O), a fast GMM at 10 or 15 ms, a fast ID-f at 10 ms (probes, not registered).
 The registered GMM-lp-release (50 / 15 ms) is the lowest mean FP at 90 % TP over the arms, candidates within 0.05
 points of the best counting as tied and the shortest median delay among them winning.
+
+With ``--decay`` it runs instead GMM-lp-release beside the candidates for GMM-lp-decay (``detectors.free_decay``: the
+fast filter restarted where the observer's free decay fits the last 10-40 ms better than a held contact, by a
+log-likelihood ratio above a level): the restart on GMM-lp-release's fast part at levels 4, 8, 16 and 32; with a fast
+part of 20 or 30 ms (level 8); on a single GMM-lp of 20 or 50 ms (level 8). The registered GMM-lp-decay is chosen by
+the same rule.
 """
 
 from __future__ import annotations
@@ -23,7 +29,17 @@ import warnings
 import pandas as pd
 from fp_after_push import Lead  # this script's directory is on the path
 
-from detectors import FastRelease, GMMDetector, IdentifiedFriction, LowPassedGMM, LowPassedIDf, LowPassedTR, TotalResidual
+from detectors import (
+    FastRelease,
+    FreeDecayLowPassedGMM,
+    FreeDecayRelease,
+    GMMDetector,
+    IdentifiedFriction,
+    LowPassedGMM,
+    LowPassedIDf,
+    LowPassedTR,
+    TotalResidual,
+)
 from detectors.base import Detector
 from eval.bench.rollouts import ensure_rollouts, load
 from eval.bench.specs import ArmRuns, tuning_spec
@@ -33,9 +49,25 @@ from eval.parallel import parallel_map
 from eval.scoring.evaluation import evaluate
 from gmmcd_env.control.observer import DEFAULT_GAIN
 
-SLOW, FAST = (0.05, 0.1), (0.015, 0.02, 0.03)  # s
+SLOW, FAST = (0.05, 0.1), (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03)  # s
 SINGLE = (0.01, 0.015, 0.02, 0.03, 0.05)  # s
 ARMS = tuple(range(900, 916))
+LEVELS = (4.0, 8.0, 16.0, 32.0)  # the free-decay test's log-likelihood ratios
+
+
+def decay_candidates() -> dict[str, Detector]:
+    """GMM-lp-release and the candidates for GMM-lp-decay, by name."""
+    out: dict[str, Detector] = {"GMM-lp-release": FastRelease()}
+    for level in LEVELS:
+        name = f"GMM-lp 50 / restarted 15 ms, level {level:g}"
+        out[name + (" (registered)" if level == 4.0 else "")] = FreeDecayRelease(fast=FreeDecayLowPassedGMM(level=level))
+    for fast in (0.02, 0.03):
+        out[f"GMM-lp 50 / restarted {fast * 1e3:.0f} ms, level 8"] = FreeDecayRelease(
+            fast=FreeDecayLowPassedGMM(time_constant=fast, level=8.0))
+    for single in (0.02, 0.05):
+        out[f"restarted GMM-lp {single * 1e3:.0f} ms alone, level 8"] = FreeDecayLowPassedGMM(time_constant=single,
+                                                                                            level=8.0)
+    return out
 
 
 def candidates(lead: bool = False) -> dict[str, Detector]:
@@ -43,7 +75,7 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
     out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
     for slow in SLOW:
         for fast in FAST:
-            name = f"GMM-lp {slow * 1e3:.0f} / GMM-lp {fast * 1e3:.0f} ms"
+            name = f"GMM-lp {slow * 1e3:.0f} / GMM-lp {fast * 1e3:g} ms"
             out[name + (" (registered)" if (slow, fast) == (0.05, 0.015) else "")] = FastRelease(
                 LowPassedGMM(time_constant=slow), LowPassedGMM(time_constant=fast))
     out["GMM-lp 50 / TR-lp 20 ms"] = FastRelease(fast=LowPassedTR(time_constant=0.02))
@@ -59,11 +91,11 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
     return out
 
 
-def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False) -> list[dict]:
+def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
     rows = []
-    for name, detector in candidates(lead).items():
+    for name, detector in (decay_candidates() if decay else candidates(lead)).items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             evaluation = evaluate(name, detector, fit, test, headline)
@@ -75,12 +107,14 @@ def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False) -> li
 def main() -> None:
     parser = tuning_parser(__doc__.splitlines()[0])
     parser.set_defaults(arms=ARMS)
-    parser.add_argument("--lead", action="store_true", help="also the release by the observer's inverse (probes)")
+    kind = parser.add_mutually_exclusive_group()
+    kind.add_argument("--lead", action="store_true", help="also the release by the observer's inverse (probes)")
+    kind.add_argument("--decay", action="store_true", help="instead, the candidates for GMM-lp-decay")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     arms = spec.arms()
     paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
-    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead) for arm in arms], args.jobs)
+    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay) for arm in arms], args.jobs)
     print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
                     f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
 

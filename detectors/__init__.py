@@ -11,6 +11,7 @@ import importlib
 from detectors.adaptive import AdaptiveGMM
 from detectors.base import Detector, joint_indices, sample_scores
 from detectors.evidence import GMRCusum
+from detectors.free_decay import FreeDecayLowPassedGMM, FreeDecayRelease
 from detectors.gmm import GMMCV, GMMBic, GMMDetector, bic_elbow
 from detectors.gmr import GMRDetector
 from detectors.release import FastRelease
@@ -31,6 +32,7 @@ REGISTRY: dict[str, type[Detector]] = {
     "GMR-cusum": GMRCusum,
     "GMM-lp-adapt": LowPassedAdaptiveGMM,
     "GMM-lp-release": FastRelease,
+    "GMM-lp-decay": FreeDecayRelease,
 }
 
 TRACKS = ("paper", "unsupervised", "supervised")
@@ -57,7 +59,7 @@ def load_detector(spec: str) -> tuple[str, Detector]:
     return class_name, cls()
 
 
-__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "FastRelease", "GMMBic", "GMMDetector", "GMRCusum",
-           "GMRDetector", "IdentifiedFriction", "LowPassed", "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf",
-           "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow", "joint_indices", "load_detector",
-           "sample_scores"]
+__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "FastRelease", "FreeDecayLowPassedGMM",
+           "FreeDecayRelease", "GMMBic", "GMMDetector", "GMRCusum", "GMRDetector", "IdentifiedFriction", "LowPassed",
+           "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf", "LowPassedTR", "NominalFriction", "TotalResidual",
+           "bic_elbow", "joint_indices", "load_detector", "sample_scores"]

@@ -141,22 +141,72 @@ def adapting_mixture_scores(qd, r, dt, stats, packed, gate, time_constant, reg):
 
 
 @njit(cache=True)
-def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_packed,
-                         units):  # pragma: no cover - compiled; tests/detectors/test_release.py checks it
-    """``detectors.release.FastRelease``'s score of one sample for two low-passed GMMs (the registered row): advance
+def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_packed, units,
+                         advance_fast_residual):  # pragma: no cover - compiled; tests/detectors/test_release.py checks it
+    """``detectors.release.FastRelease``'s score of one sample for two low-passed GMMs (the registered rows): advance
     each filter's (qd, r) (``slow``, ``fast``: 2 x joints) in place by its coefficient (0 at an episode's first
-    sample), then the largest over joints of min(z_slow, z_fast), each z from a mixture's -log rho
-    (``GMMDetector._pack``'s arrays, stacked joints x K x 6); ``units``: the four (median, unit) numbers of ``units_``."""
+    sample; the fast residual's only if ``advance_fast_residual``, else the caller has set it), then the largest over
+    joints of min(z_slow, z_fast), each z from a mixture's -log rho (``GMMDetector._pack``'s arrays, stacked
+    joints x K x 6); ``units``: the four (median, unit) numbers of ``units_``."""
     worst = -np.inf
     finite = True
     lp = np.empty(max(slow_packed.shape[1], fast_packed.shape[1]))
     for j in range(qd.shape[0]):
-        for state, a in ((slow, a_slow), (fast, a_fast)):
+        for state, a, residual in ((slow, a_slow, True), (fast, a_fast, advance_fast_residual)):
             state[0, j] = a * state[0, j] + (1.0 - a) * qd[j]
-            state[1, j] = a * state[1, j] + (1.0 - a) * r[j]
+            if residual:
+                state[1, j] = a * state[1, j] + (1.0 - a) * r[j]
         z_slow = (-mixture_log_density(slow[0, j], slow[1, j], slow_packed[j], lp) - units[0]) / units[1]
         z_fast = (-mixture_log_density(fast[0, j], fast[1, j], fast_packed[j], lp) - units[2]) / units[3]
         finite = finite and math.isfinite(z_slow) and math.isfinite(z_fast)
         worst = max(worst, min(z_slow, z_fast))
     # a NaN in a filter stays there until reset, as in LowPassed's update: say so (max and min would drop it)
     return worst if finite else np.nan
+
+
+@njit(cache=True)
+def free_decay_step(r, t, previous, b, gain, windows, variance, level, out):  # pragma: no cover - compiled
+    """One sample of ``detectors.free_decay``'s residual filter, every joint: ``r`` (m x joints) and ``t`` (m) the
+    episode's samples up to the present (the last row), ``previous`` the filter's value at the sample before, ``b``
+    its low-pass coefficient for this step. The low-passed value goes into ``out``, unless over one of the trailing
+    ``windows`` (s) the observer's free decay c exp(-gain (t - t_start)) fits the samples better than a constant by
+    a log-likelihood ratio above ``level`` (white noise of ``variance`` per joint): then the decay fit's present
+    value, if that is nearer zero."""
+    m, joints = r.shape
+    last = t[m - 1]
+    for j in range(joints):
+        value = b * previous[j] + (1.0 - b) * r[m - 1, j]
+        best, present = -np.inf, 0.0
+        for width in windows:
+            start = m - 1
+            while start > 0 and last - t[start - 1] < width - 1e-9:
+                start -= 1
+            if start == 0 or m - start < 2:  # a window must lie inside the episode, with an earlier sample
+                continue
+            total, along, norm, weight = 0.0, 0.0, 0.0, 1.0
+            for i in range(start, m):
+                weight = math.exp(-gain * (t[i] - t[start]))
+                total += r[i, j]
+                along += r[i, j] * weight
+                norm += weight * weight
+            ratio = (along * along / norm - total * total / (m - start)) / (2.0 * variance[j])
+            if ratio > best:
+                best, present = ratio, along / norm * weight
+        out[j] = present if best > level and abs(present) < abs(value) else value
+
+
+@njit(cache=True)
+def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level):  # pragma: no cover - compiled
+    """``free_decay_step`` over whole episodes (rows in order; ``coefficient`` per row, -1 at an episode's first
+    row, where the filter starts at the sample)."""
+    n, joints = r.shape
+    y = np.empty_like(r)
+    begin = 0
+    for k in range(n):
+        if coefficient[k] < 0.0:
+            begin = k
+            y[k] = r[k]
+            continue
+        free_decay_step(r[begin : k + 1], t[begin : k + 1], y[k - 1], coefficient[k], gain, windows, variance, level,
+                        y[k])
+    return y

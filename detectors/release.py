@@ -144,6 +144,12 @@ class FastRelease(Detector):
         self._t: float | None = None
         self._states: dict[str, np.ndarray] = {}
 
+    def _restarted_fast_residual(self, r: np.ndarray, t: float, previous: np.ndarray | None,
+                                 coefficient: float) -> np.ndarray | None:
+        """The fast part's residual filter after the sample ``r`` at ``t``, for a fast part whose filter is not a
+        plain low-pass (``detectors.free_decay``); None: the plain low-pass, which ``update`` advances itself."""
+        return None
+
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
         self._check_fitted()
         start = self._t is None
@@ -156,13 +162,22 @@ class FastRelease(Detector):
             if start:  # each filter starts at the episode's first sample
                 self._states = {"slow": np.array([signals["qd"], signals["r"]]),
                                 "fast": np.array([signals["qd"], signals["r"]])}
+            restarted = self._restarted_fast_residual(signals["r"], float(info["t"]),
+                                                      None if start else self._states["fast"][1], coefficients[1])
+            if restarted is not None:
+                self._states["fast"][1] = restarted
             return release_sample_score(signals["qd"], signals["r"], self._states["slow"], self._states["fast"],
-                                        *coefficients, *self._packed, self._units)
+                                        *coefficients, *self._packed, self._units, restarted is None)
+        restarted = (self._restarted_fast_residual(signals["r"], float(info["t"]),
+                                                   None if start else self._states["fast r"], coefficients[1])
+                     if "r" in self._part_signals[1] else None)
         scores = []
         for name, part, part_signals, a in zip(("slow", "fast"), (self.slow_, self.fast_), self._part_signals,
                                                coefficients):
             state = {p: signals[p] if start else a * self._states[f"{name} {p}"] + (1.0 - a) * signals[p]
                      for p in part_signals}
+            if name == "fast" and restarted is not None:
+                state["r"] = restarted
             self._states.update({f"{name} {p}": value for p, value in state.items()})
             scores.append(part.detector_._joint_scores({p: value[None, :] for p, value in state.items()}))
         return float(self._combine(*scores).max())

@@ -10,7 +10,7 @@ from gmmcd_env.core.stribeck import stribeck_torque
 NAMES = list(REGISTRY)
 PAPER = ("TR", "Nom-f", "ID-f", "GMM")
 LOW_PASSED = [n for n in NAMES if n.endswith("-lp") or n.endswith("-lp-adapt")]
-WITH_MEMORY = [*LOW_PASSED, "GMR-cusum", "GMM-lp-release"]  # their scores depend on the past and on t
+WITH_MEMORY = [*LOW_PASSED, "GMR-cusum", "GMM-lp-release", "GMM-lp-decay"]  # their scores depend on the past and on t
 MEMORYLESS = [n for n in NAMES if n not in WITH_MEMORY]
 
 

@@ -34,6 +34,7 @@ FITTED_ATTRIBUTES = {
     "GMR-cusum": {"joints_", "threshold_", "mixtures_", "n_components_", "bic_"},
     "GMM-lp-adapt": {"joints_", "threshold_", "detector_"},
     "GMM-lp-release": {"joints_", "threshold_", "slow_", "fast_", "units_"},
+    "GMM-lp-decay": {"joints_", "threshold_", "slow_", "fast_", "units_"},
 }
 
 

@@ -75,7 +75,8 @@ def test_evaluation_groups_keep_shared_fits_together():
     items = [(name, cls(), None) for name, cls in REGISTRY.items()]
     groups = [sorted(name for name, *_ in group) for group in evaluation_groups(items)]
     assert sorted(groups) == [["GMM", "GMM-bic", "GMM-cv", "GMR", "GMR-cusum"],
-                              ["GMM-lp", "GMM-lp-adapt", "GMM-lp-release", "ID-f", "ID-f-lp", "Nom-f", "TR", "TR-lp"]]
+                              ["GMM-lp", "GMM-lp-adapt", "GMM-lp-decay", "GMM-lp-release", "ID-f", "ID-f-lp", "Nom-f", "TR",
+                               "TR-lp"]]
     plug_in = [("mine", object(), None), ("TR", REGISTRY["TR"](), None)]
     assert [[name for name, *_ in group] for group in evaluation_groups(plug_in)] == [["mine", "TR"]]
     wrapped = [("mine-lp", LowPassed(detector=object()), None), ("GMM", REGISTRY["GMM"](), None)]
