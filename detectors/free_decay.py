@@ -10,7 +10,9 @@ This asks a question whose evidence grows with the residual's size instead: over
 does the residual follow the observer's free decay c exp(-K_O (t - t_0)) better than a constant (a held contact)?
 Per joint both are one-parameter least-squares fits, compared by their log-likelihood ratio in white noise,
 (RSS_constant - RSS_decay) / (2 sigma^2), sigma^2 the variance of the joint's residual about its own low-pass on the
-collision-free fitting data. Where the largest ratio over the windows exceeds ``level``, the filter's state is set
+collision-free fitting data. (The mixtures are fitted on the plain low-pass of those runs, which hold no release to
+end; so they are GMM-lp-release's fast part's, and shared with it.) Where the largest ratio over the windows exceeds
+``level``, the filter's state is set
 to the decay fit's present value, if that is nearer zero: the filter then goes on from where the residual is, not
 from where it was. A contact that holds fits the constant, so its filter runs as GMM-lp-release's does. Within the
 first 40 ms after a release the longest window still holds samples of the contact, and its decay fit, if it is the
@@ -89,9 +91,17 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         if silent:
             raise ValueError(f"{type(self).__name__}: the residual of joint(s) {silent} does not vary on the fitting "
                              "data; the free-decay test needs its noise")
-        fitted = super().fit(data, y)
+        super().fit(data, y)
         self._variance = np.array([self.variance_[j] for j in self.joints_])
-        return fitted
+        if self.threshold is None:  # the wrapped GMM's own quantile, of the scores as they are given
+            self.threshold_ = float(np.quantile(self.score_samples(data), self.detector_.fit_quantile))
+        return self
+
+    def _fitting_signals(self, data: pd.DataFrame) -> pd.DataFrame:
+        """The plain low-pass: collision-free runs hold no release, so the mixtures are fitted where a restart has no
+        contact to end; they are then the plain fast part's (GMM-lp-release's), which the leaderboard's mixture
+        cache shares."""
+        return LowPassed._smooth(self, data)
 
     def _smooth(self, data: pd.DataFrame, joints: list[int] | None = None) -> pd.DataFrame:
         """The signals low-passed, the residuals with the free-decay restart."""

@@ -88,7 +88,7 @@ class LowPassed(Detector):
         self._warn_collisions(data)
         with warnings.catch_warnings():  # warned above, in this detector's name
             warnings.simplefilter("ignore", CollisionInFitDataWarning)
-            self.detector_ = inner.fit(self._smooth(data))
+            self.detector_ = inner.fit(self._fitting_signals(data))
         self.joints_, self.threshold_ = inner.joints_, inner.threshold_
         self._keys = [DETECTOR_SIGNALS[p] for p in inner.signals]
         self.reset()
@@ -134,6 +134,10 @@ class LowPassed(Detector):
             for k in self._keys:
                 self._state[k] = a * self._state[k] + (1.0 - a) * np.asarray(info[k], dtype=float)
         return self.detector_.update(obs, {**info, **self._state})
+
+    def _fitting_signals(self, data: pd.DataFrame) -> pd.DataFrame:
+        """What the wrapped detector is fitted on: ``data`` low-passed."""
+        return self._smooth(data)
 
     def _smooth(self, data: pd.DataFrame, joints: list[int] | None = None) -> pd.DataFrame:
         """``data`` with the signal columns of ``joints`` (default: every joint it has) low-passed, episode

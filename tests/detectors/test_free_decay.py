@@ -143,3 +143,14 @@ def test_registered_row():
     assert isinstance(row._fast_detector(), FreeDecayLowPassedGMM)
     assert row._fast_detector().time_constant == FastRelease()._fast_detector().time_constant
     assert shared_fits_key(row) == shared_fits_key(LowPassedGMM())
+
+
+def test_the_mixtures_are_the_plain_fast_parts(part):
+    """Collision-free runs hold no release to end, so the mixtures are fitted on the plain low-pass: they are the
+    plain 15 ms GMM-lp's (GMM-lp-release's fast part's), which the mixture cache then shares; the threshold is the
+    quantile of the restarted scores."""
+    plain = LowPassedGMM(time_constant=part.time_constant).fit(FIT)
+    for ours, theirs in zip(part.detector_.mixtures_, plain.detector_.mixtures_):
+        np.testing.assert_array_equal(ours.means_, theirs.means_)
+        np.testing.assert_array_equal(ours.covariances_, theirs.covariances_)
+    assert part.threshold_ == np.quantile(part.score_samples(FIT), 0.99)
