@@ -82,10 +82,10 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
             raise ValueError(f"windows: expected one or more positive durations (s), got {self.windows!r}")
         check_number("time_constant", self.time_constant, minimum=0.0, strict=True)
         self._check_frame(data)
-        columns = [c for c in data.columns if str(c).startswith("r") and str(c)[1:].isdigit()]
-        r = data[columns].to_numpy(dtype=float)
+        joints = joint_indices(data, ("r",))
+        r = data[[f"r{j}" for j in joints]].to_numpy(dtype=float)
         noise = r - low_pass(r, sample_steps(data, type(self).__name__, "sample times set the filter"), self.time_constant)
-        self.variance_ = dict(zip((int(str(c)[1:]) for c in columns), noise.var(axis=0)))
+        self.variance_ = dict(zip(joints, noise.var(axis=0)))
         self._windows = np.array(windows, dtype=float)
         silent = [j for j in joint_indices(data, self.signals) if not self.variance_[j] > 0.0]
         if silent:
@@ -108,7 +108,7 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         from detectors.kernels import free_decay_low_pass  # numba, loaded on first use
 
         out = super()._smooth(data, joints)
-        joints = [j for j in (joints if joints is not None else self.variance_)]
+        joints = list(joints if joints is not None else self.variance_)
         columns = [f"r{i}" for i in joints]
         step = sample_steps(data, type(self).__name__, "sample times set the filter")
         coefficient = np.where(step == 0.0, -1.0, np.exp(-step / self.time_constant))
@@ -117,6 +117,10 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
                                            coefficient, float(self.observer_gain), self._windows, variance,
                                            float(self.level))
         return out
+
+    def recent_samples(self) -> RecentSamples:
+        """An empty online memory for one episode of the fitted joints."""
+        return RecentSamples(len(self.joints_), float(max(self._windows)))
 
     def restarted_residual(self, recent: RecentSamples, r: np.ndarray, t: float, previous: np.ndarray | None,
                            coefficient: float) -> np.ndarray:
@@ -141,7 +145,7 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         start = self._state is None
         step = self._sample_step(info)
         if start:
-            self._recent = RecentSamples(len(self.joints_), max(self._windows))
+            self._recent = self.recent_samples()
         a = 0.0 if start else float(np.exp(-step / self.time_constant))
         index = self.detector_._joint_index
         residual = np.asarray(info["residual"], dtype=float)[index]
@@ -167,5 +171,5 @@ class FreeDecayRelease(FastRelease):
         if not isinstance(self.fast_, FreeDecayLowPassedGMM):
             return None
         if previous is None:
-            self._recent = RecentSamples(len(r), float(max(self.fast_._windows)))
+            self._recent = self.fast_.recent_samples()
         return self.fast_.restarted_residual(self._recent, r, t, previous, coefficient)

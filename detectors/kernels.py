@@ -174,25 +174,28 @@ def free_decay_step(r, t, previous, b, gain, windows, variance, level, out):  # 
     value, if that is nearer zero."""
     m, joints = r.shape
     last = t[m - 1]
+    best, present = np.full(joints, -np.inf), np.zeros(joints)
+    weights = np.empty(m)
+    for width in windows:  # a window's start and weights depend on the times only: once for every joint
+        start = m - 1
+        while start > 0 and last - t[start - 1] < width - 1e-9:
+            start -= 1
+        if start == 0 or m - start < 2:  # a window must lie inside the episode, with an earlier sample
+            continue
+        for i in range(start, m):
+            weights[i] = math.exp(-gain * (t[i] - t[start]))
+        for j in range(joints):
+            total, along, norm = 0.0, 0.0, 0.0
+            for i in range(start, m):
+                total += r[i, j]
+                along += r[i, j] * weights[i]
+                norm += weights[i] * weights[i]
+            ratio = (along * along / norm - total * total / (m - start)) / (2.0 * variance[j])
+            if ratio > best[j]:
+                best[j], present[j] = ratio, along / norm * weights[m - 1]
     for j in range(joints):
         value = b * previous[j] + (1.0 - b) * r[m - 1, j]
-        best, present = -np.inf, 0.0
-        for width in windows:
-            start = m - 1
-            while start > 0 and last - t[start - 1] < width - 1e-9:
-                start -= 1
-            if start == 0 or m - start < 2:  # a window must lie inside the episode, with an earlier sample
-                continue
-            total, along, norm, weight = 0.0, 0.0, 0.0, 1.0
-            for i in range(start, m):
-                weight = math.exp(-gain * (t[i] - t[start]))
-                total += r[i, j]
-                along += r[i, j] * weight
-                norm += weight * weight
-            ratio = (along * along / norm - total * total / (m - start)) / (2.0 * variance[j])
-            if ratio > best:
-                best, present = ratio, along / norm * weight
-        out[j] = present if best > level and abs(present) < abs(value) else value
+        out[j] = present[j] if best[j] > level and abs(present[j]) < abs(value) else value
 
 
 @njit(cache=True)
