@@ -1,6 +1,6 @@
 """How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
 
-    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay]
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay | --step]
 
 ``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
 alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
@@ -20,6 +20,11 @@ fast filter restarted where the observer's free decay fits the last 10-40 ms bet
 log-likelihood ratio above a level): the restart on GMM-lp-release's fast part at levels 4, 8, 16 and 32; with a fast
 part of 20 or 30 ms (level 8); on a single GMM-lp of 20 or 50 ms (level 8). The registered GMM-lp-decay is chosen by
 the same rule.
+
+With ``--step`` it runs GMM-lp-release and GMM-lp-decay beside the candidates for GMM-lp-step (the same test against
+the observer's response to a step of the disturbance, b + c exp(-K_O (t - t_0)), the filter restarted at b, the
+disturbance now): levels 4, 8, 16 and 32 over the 10, 20 and 40 ms windows; level 8 over 20 and 40 ms, and over 10,
+20, 40 and 80 ms. The registered GMM-lp-step is chosen by the same rule.
 """
 
 from __future__ import annotations
@@ -70,6 +75,18 @@ def decay_candidates() -> dict[str, Detector]:
     return out
 
 
+def step_candidates() -> dict[str, Detector]:
+    """GMM-lp-release, GMM-lp-decay and the candidates for GMM-lp-step, by name."""
+    out: dict[str, Detector] = {"GMM-lp-release": FastRelease(), "GMM-lp-decay": FreeDecayRelease()}
+    for level in LEVELS:
+        out[f"GMM-lp 50 / stepped 15 ms, level {level:g}"] = FreeDecayRelease(
+            fast=FreeDecayLowPassedGMM(level=level, target="level"))
+    for windows in ((0.02, 0.04), (0.01, 0.02, 0.04, 0.08)):
+        out[f"GMM-lp 50 / stepped 15 ms, level 8, windows {'/'.join(f'{w * 1e3:.0f}' for w in windows)} ms"] = (
+            FreeDecayRelease(fast=FreeDecayLowPassedGMM(level=8.0, windows=windows, target="level")))
+    return out
+
+
 def candidates(lead: bool = False) -> dict[str, Detector]:
     """GMM-lp and the release detectors the module docstring lists, by name (``lead``: with the lead probes)."""
     out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
@@ -91,11 +108,13 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
     return out
 
 
-def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False) -> list[dict]:
+def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False,
+             step: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
     rows = []
-    for name, detector in (decay_candidates() if decay else candidates(lead)).items():
+    chosen = step_candidates() if step else decay_candidates() if decay else candidates(lead)
+    for name, detector in chosen.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             evaluation = evaluate(name, detector, fit, test, headline)
@@ -110,11 +129,12 @@ def main() -> None:
     kind = parser.add_mutually_exclusive_group()
     kind.add_argument("--lead", action="store_true", help="also the release by the observer's inverse (probes)")
     kind.add_argument("--decay", action="store_true", help="instead, the candidates for GMM-lp-decay")
+    kind.add_argument("--step", action="store_true", help="instead, the candidates for GMM-lp-step")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     arms = spec.arms()
     paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
-    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay) for arm in arms], args.jobs)
+    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay, args.step) for arm in arms], args.jobs)
     print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
                     f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
 

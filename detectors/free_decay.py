@@ -20,6 +20,11 @@ likeliest, lies below the residual: the filter then restarts lower still, which 
 
 The registered row, ``GMM-lp-decay``, is GMM-lp-release with this filter on its fast part's residual, chosen on the
 tuning arms 900-915 (``benchmarks/release_probe.py --decay``; the choice and its numbers are in the README).
+
+``target="level"`` tests instead the observer's response to a step of the disturbance to any level b,
+b + c exp(-K_O (t - t_0)) (two parameters against the constant's one), and restarts the filter at b, the disturbance
+now, rather than at the residual. On the tuning arms it did worse than the registered row at every level tried
+(``benchmarks/release_probe.py --step``; the README has the numbers): it is kept as that probe's candidate.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from gmmcd_env.core.validation import check_number
 OBSERVER_GAIN = 50.0  # 1/s: K_O of the env's momentum observer (DESIGN.md; gmmcd_env.control.observer.DEFAULT_GAIN)
 WINDOWS = (0.01, 0.02, 0.04)  # s: the trailing windows the free decay is tested over
 LEVEL = 4.0  # the log-likelihood ratio that counts as free decay (chosen on the tuning arms: see the module docstring)
+TARGETS = ("present", "level")  # where the filter restarts: the decay fit's present value, or the level it runs to
 
 
 class RecentSamples:
@@ -63,15 +69,17 @@ class RecentSamples:
 
 class FreeDecayLowPassedGMM(LowPassedGMM):
     """The GMM on velocities low-passed at ``time_constant`` and on residuals low-passed with the free-decay restart
-    (the module docstring); ``observer_gain`` is the env's K_O."""
+    (the module docstring); ``observer_gain`` is the env's K_O; ``target`` where the filter restarts, "present" (the
+    decay fit's present value) or "level" (the level a step response runs to)."""
 
     def __init__(self, detector: Detector | None = None, time_constant: float = FAST_TIME_CONSTANT,
                  level: float = LEVEL, windows: tuple[float, ...] = WINDOWS, observer_gain: float = OBSERVER_GAIN,
-                 threshold: float | None = None, fit_quantile: float | None = None):
+                 target: str = "present", threshold: float | None = None, fit_quantile: float | None = None):
         super().__init__(detector, time_constant, threshold, fit_quantile)
         self.level = level
         self.windows = windows
         self.observer_gain = observer_gain
+        self.target = target
 
     def fit(self, data: pd.DataFrame, y: Any = None) -> FreeDecayLowPassedGMM:
         """Set each joint's residual noise from ``data``, then fit the GMM on the filtered signals."""
@@ -81,6 +89,8 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         if not windows or not all(check_number("windows", w, minimum=0.0, strict=True) for w in windows):
             raise ValueError(f"windows: expected one or more positive durations (s), got {self.windows!r}")
         check_number("time_constant", self.time_constant, minimum=0.0, strict=True)
+        if self.target not in TARGETS:
+            raise ValueError(f"target: expected one of {TARGETS}, got {self.target!r}")
         self._check_frame(data)
         joints = joint_indices(data, ("r",))
         r = data[[f"r{j}" for j in joints]].to_numpy(dtype=float)
@@ -115,7 +125,7 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         variance = np.array([self.variance_[j] for j in joints])
         out[columns] = free_decay_low_pass(data[columns].to_numpy(dtype=float), data["t"].to_numpy(dtype=float),
                                            coefficient, float(self.observer_gain), self._windows, variance,
-                                           float(self.level))
+                                           float(self.level), self.target == "level")
         return out
 
     def recent_samples(self) -> RecentSamples:
@@ -133,7 +143,8 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
             return np.array(r, dtype=float)
         out = np.empty(len(r))
         free_decay_step(recent.r[: recent.count], recent.t[: recent.count], previous, coefficient,
-                        float(self.observer_gain), self._windows, self._variance, float(self.level), out)
+                        float(self.observer_gain), self._windows, self._variance, float(self.level),
+                        self.target == "level", out)
         return out
 
     def reset(self) -> None:

@@ -165,13 +165,14 @@ def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_pa
 
 
 @njit(cache=True)
-def free_decay_step(r, t, previous, b, gain, windows, variance, level, out):  # pragma: no cover - compiled
+def free_decay_step(r, t, previous, b, gain, windows, variance, level, to_level, out):  # pragma: no cover - compiled
     """One sample of ``detectors.free_decay``'s residual filter, every joint: ``r`` (m x joints) and ``t`` (m) the
     episode's samples up to the present (the last row), ``previous`` the filter's value at the sample before, ``b``
     its low-pass coefficient for this step. The low-passed value goes into ``out``, unless over one of the trailing
     ``windows`` (s) the observer's free decay c exp(-gain (t - t_start)) fits the samples better than a constant by
     a log-likelihood ratio above ``level`` (white noise of ``variance`` per joint): then the decay fit's present
-    value, if that is nearer zero."""
+    value, if that is nearer zero. With ``to_level`` the decay runs to a fitted level instead of zero, b + c exp(...)
+    (the observer's response to a step of the disturbance to b), and the filter restarts at b, the disturbance now."""
     m, joints = r.shape
     last = t[m - 1]
     best, present = np.full(joints, -np.inf), np.zeros(joints)
@@ -184,22 +185,33 @@ def free_decay_step(r, t, previous, b, gain, windows, variance, level, out):  # 
             continue
         for i in range(start, m):
             weights[i] = math.exp(-gain * (t[i] - t[start]))
+        count, weight_sum, norm = m - start, 0.0, 0.0
+        for i in range(start, m):
+            weight_sum += weights[i]
+            norm += weights[i] * weights[i]
+        spread = norm - weight_sum * weight_sum / count  # the decay's own variation about its mean, times count
+        if to_level and not spread > 0.0:
+            continue
         for j in range(joints):
-            total, along, norm = 0.0, 0.0, 0.0
+            total, along = 0.0, 0.0
             for i in range(start, m):
                 total += r[i, j]
                 along += r[i, j] * weights[i]
-                norm += weights[i] * weights[i]
-            ratio = (along * along / norm - total * total / (m - start)) / (2.0 * variance[j])
+            if to_level:  # least squares of b + c w against the constant: the RSS falls by c^2 times the spread
+                c = (along - weight_sum * total / count) / spread
+                ratio, target = c * c * spread / (2.0 * variance[j]), (total - c * weight_sum) / count
+            else:  # c w against the constant
+                ratio = (along * along / norm - total * total / count) / (2.0 * variance[j])
+                target = along / norm * weights[m - 1]
             if ratio > best[j]:
-                best[j], present[j] = ratio, along / norm * weights[m - 1]
+                best[j], present[j] = ratio, target
     for j in range(joints):
         value = b * previous[j] + (1.0 - b) * r[m - 1, j]
         out[j] = present[j] if best[j] > level and abs(present[j]) < abs(value) else value
 
 
 @njit(cache=True)
-def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level):  # pragma: no cover - compiled
+def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level, to_level):  # pragma: no cover - compiled
     """``free_decay_step`` over whole episodes (rows in order; ``coefficient`` per row, -1 at an episode's first
     row, where the filter starts at the sample)."""
     n, joints = r.shape
@@ -211,5 +223,5 @@ def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level):  # p
             y[k] = r[k]
             continue
         free_decay_step(r[begin : k + 1], t[begin : k + 1], y[k - 1], coefficient[k], gain, windows, variance, level,
-                        y[k])
+                        to_level, y[k])
     return y

@@ -18,7 +18,7 @@ from typing import Any
 
 from detectors import load_detector
 from eval.cache_dirs import trigger_cache
-from eval.scoring.fingerprint import scoring_digest
+from eval.scoring.fingerprint import detector_classes, scoring_digest
 from gmmcd_env.data.dataset import collect
 from gmmcd_env.envs.arguments import resolved_arguments
 from gmmcd_env.envs.trigger import is_fitted_detector
@@ -47,7 +47,7 @@ def trigger_key(name: str, detector: Any, env_id: str, arm: dict[str, Any]) -> s
     key_data = {"detector": name, "class": f"{cls.__module__}.{cls.__qualname__}",
                 "params": plain(detector.get_params()), "arguments": plain(resolved_arguments(env_id, **fit_run(arm))),
                 "episodes": FIT_EPISODES, "seed": FIT_SEED, "simulator": simulator_fingerprint(),
-                "code": scoring_digest(cls).hex(), "fitting": _own_digest()}
+                "code": scoring_digest(*detector_classes(detector)).hex(), "fitting": _own_digest()}
     return hashlib.sha256(json.dumps(key_data, sort_keys=True, default=repr).encode()).hexdigest()[:24]
 
 

@@ -27,7 +27,7 @@ from eval.bench.specs import ArmRuns, BenchmarkSpec, Run
 from eval.parallel import parallel_map
 from eval.scoring.evaluation import Evaluation, evaluate
 from eval.scoring.events import event_stats
-from eval.scoring.fingerprint import scoring_digest
+from eval.scoring.fingerprint import detector_classes, scoring_digest
 from gmmcd_env.utils.files import read_checksummed_pickle, write_checksummed_pickle
 
 MIN_ARMS_TO_RANK = 8  # below this many arms the table says it cannot rank (see eval/bench/specs.py)
@@ -181,7 +181,7 @@ def evaluation_key(name: str, detector: object, arm: ArmRuns, paths: dict[Run, P
     cls = type(detector)
     digest.update(repr((name, cls.__module__, cls.__qualname__, sorted(detector.get_params(deep=True).items()),
                         [paths[r].name for r in (*arm.fit, *arm.test)], headline)).encode())
-    digest.update(scoring_digest(cls))
+    digest.update(scoring_digest(*detector_classes(detector)))
     return digest.hexdigest()[:24]
 
 

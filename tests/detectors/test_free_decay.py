@@ -16,13 +16,14 @@ FIT = synthetic(n_joints=2, n=5000, seed=3)
 START, DURATION = 1.0, 1.0  # s: the contact
 
 
-def observed_contact(torque: float, noise: float = 0.0, rate: float = 1 / DT, seed: int = 0) -> pd.DataFrame:
-    """Two joints at rest; on joint 1 a contact torque of ``torque`` Nm from 1 to 2 s, seen through the observer's
-    law (r_k = a r_{k-1} + (1 - a) tau_k, a = exp(-K_O dt): after the release the residual decays freely), plus
-    white noise of ``noise`` Nm on both residuals."""
+def observed_contact(torque: float, noise: float = 0.0, rate: float = 1 / DT, seed: int = 0,
+                     after: float = 0.0) -> pd.DataFrame:
+    """Two joints at rest; on joint 1 a contact torque of ``torque`` Nm from 1 to 2 s, then ``after`` Nm, seen
+    through the observer's law (r_k = a r_{k-1} + (1 - a) tau_k, a = exp(-K_O dt): after the release the residual
+    decays freely), plus white noise of ``noise`` Nm on both residuals."""
     dt = 1.0 / rate
     t = np.arange(int(3.0 * rate)) * dt
-    tau = np.where((t >= START) & (t < START + DURATION), torque, 0.0)
+    tau = np.where((t >= START) & (t < START + DURATION), torque, np.where(t >= START + DURATION, after, 0.0))
     a = np.exp(-DEFAULT_GAIN * dt)
     r = np.zeros_like(t)
     for k in range(1, len(t)):
@@ -64,6 +65,22 @@ def test_a_free_decay_is_followed_from_the_first_full_window(part):
     inside = (since > 0.04 - 1e-9) & (since < 0.056)
     np.testing.assert_allclose(restarted[inside], r[inside], rtol=1e-9, atol=0)
     assert restarted[since > 0.0].max() < 1.0 and (restarted[since > 0.056] < plain[since > 0.056]).all()
+
+
+def test_the_level_target_restarts_at_the_disturbance_after_a_step():
+    """With ``target="level"`` the test is against the observer's response to a step of the disturbance,
+    b + c exp(-K_O t): after the torque steps from 3 to 0.3 Nm, once every window lies inside the response (40 ms) the
+    filter is the torque now, 0.3 Nm, while the residual is still more than 0.1 Nm above it; the present-value
+    restart, whose decay runs to zero, misses that level."""
+    data = observed_contact(3.0, after=0.3)
+    stepped = FreeDecayLowPassedGMM(target="level").fit(FIT)
+    level, _ = filtered(stepped, data)
+    present, _ = filtered(FreeDecayLowPassedGMM().fit(FIT), data)
+    since = data["t"].to_numpy() - (START + DURATION)
+    r = data["r1"].to_numpy()
+    inside = (since > 0.04 - 1e-9) & (since < 0.06)
+    np.testing.assert_allclose(level[inside], 0.3, rtol=1e-9)
+    assert (r[inside] > 0.3 + 0.1).all() and np.abs(present[inside] - 0.3).max() > 0.05
 
 
 def test_a_held_contact_is_not_restarted(part):
@@ -124,7 +141,7 @@ def test_a_nan_sample_makes_the_update_nan_until_reset():
 
 @pytest.mark.parametrize(("parameters", "match"), [
     ({"windows": ()}, "windows"), ({"windows": (0.01, -0.02)}, "windows"), ({"observer_gain": 0.0}, "observer_gain"),
-    ({"level": float("nan")}, "level")])
+    ({"level": float("nan")}, "level"), ({"target": "zero"}, "target")])
 def test_bad_parameters_are_refused(parameters, match):
     with pytest.raises(ValueError, match=match):
         FreeDecayLowPassedGMM(**parameters).fit(FIT)

@@ -11,9 +11,17 @@ import pytest
 
 import eval.scoring.fingerprint
 import gmmcd_env
-from detectors import GMMDetector, TotalResidual
+from detectors import (
+    FastRelease,
+    FreeDecayLowPassedGMM,
+    FreeDecayRelease,
+    GMMDetector,
+    GMRDetector,
+    LowPassedGMM,
+    TotalResidual,
+)
 from eval.scoring.evaluation import evaluate
-from eval.scoring.fingerprint import ROOT, SCORING, scoring_digest
+from eval.scoring.fingerprint import ROOT, SCORING, detector_classes, imported_files, scoring_digest
 from gmmcd_env.utils.fingerprint import PACKAGE, SIMULATION, simulator_fingerprint, source_digest, source_files
 
 PACKAGES = ("gmmcd_env", "detectors", "eval")
@@ -81,20 +89,47 @@ def test_editing_what_shapes_no_rollout_keeps_the_digest(copy, module):
     assert source_digest(copy / "gmmcd_env", SIMULATION) == before
 
 
-def scoring_of(monkeypatch, root: Path, cls: type = GMMDetector) -> bytes:
-    """``scoring_digest(cls)`` with the three packages read from ``root``."""
+def scoring_of(monkeypatch, root: Path, *classes: type) -> bytes:
+    """``scoring_digest(*classes)`` (default the GMM's) with the three packages read from ``root``."""
     monkeypatch.setattr(eval.scoring.fingerprint, "ROOT", root)
     scoring_digest.cache_clear()
-    return scoring_digest(cls)
+    return scoring_digest(*(classes or (GMMDetector,)))
 
 
-@pytest.mark.parametrize("module", ["detectors/gmm.py", "detectors/residual.py", "eval/scoring/metrics.py",
-                                    "eval/scoring/events.py", "gmmcd_env/core/durations.py", "eval/scoring/new.py"])
-def test_editing_scoring_source_changes_the_scoring_digest(copy, monkeypatch, module):
-    """An edit to a detector, the scoring or gmmcd_env.core (or a new scoring module) changes the digest."""
-    before = scoring_of(monkeypatch, copy)
+@pytest.mark.parametrize(("module", "cls"), [
+    ("detectors/gmm.py", GMMDetector), ("detectors/base.py", GMMDetector), ("detectors/mixture_cache.py", GMMDetector),
+    ("detectors/residual.py", TotalResidual), ("detectors/release.py", FreeDecayRelease),
+    ("detectors/kernels.py", LowPassedGMM), ("detectors/residual.py", LowPassedGMM), ("eval/scoring/metrics.py", GMMDetector),
+    ("eval/scoring/events.py", TotalResidual), ("gmmcd_env/core/durations.py", GMMDetector),
+    ("eval/scoring/new.py", GMMDetector)])
+def test_editing_scoring_source_changes_the_scoring_digest(copy, monkeypatch, module, cls):
+    """An edit to a module the detector's code imports (directly or through another, as LowPassedGMM the kernels
+    and the residuals), the scoring or gmmcd_env.core (or a new scoring module) changes the digest."""
+    before = scoring_of(monkeypatch, copy, cls)
     edit(copy / module)
-    assert scoring_of(monkeypatch, copy) != before
+    assert scoring_of(monkeypatch, copy, cls) != before
+
+
+@pytest.mark.parametrize(("module", "cls"), [
+    ("detectors/free_decay.py", GMMDetector), ("detectors/free_decay.py", FastRelease),
+    ("detectors/release.py", LowPassedGMM), ("detectors/evidence.py", GMRDetector), ("detectors/gmm.py", TotalResidual),
+    ("detectors/new.py", GMMDetector), ("detectors/__init__.py", TotalResidual)])
+def test_editing_a_detector_module_another_does_not_import_keeps_its_digest(copy, monkeypatch, module, cls):
+    """A detector researcher's edit to one detector re-evaluates the detectors that import its module, not the
+    others: the digest holds only the detectors modules the class's code imports (the package's registry not)."""
+    before = scoring_of(monkeypatch, copy, cls)
+    edit(copy / module)
+    assert scoring_of(monkeypatch, copy, cls) == before
+
+
+def test_a_detector_among_the_parameters_brings_its_module(copy, monkeypatch):
+    """GMM-lp-release with GMM-lp-decay's fast part runs free_decay's code, which release.py does not import: the
+    key's classes are the detector's and its parameters' detectors, and an edit there changes the digest."""
+    classes = detector_classes(FastRelease(fast=FreeDecayLowPassedGMM()))
+    assert classes == (FastRelease, FreeDecayLowPassedGMM)
+    before = scoring_of(monkeypatch, copy, *classes)
+    edit(copy / "detectors/free_decay.py")
+    assert scoring_of(monkeypatch, copy, *classes) != before
 
 
 @pytest.mark.parametrize("module", ["eval/cli/leaderboard.py", "eval/report/outputs.py", "eval/stats.py",
@@ -174,6 +209,33 @@ def evaluated(excitation_8s, pushed_8s):
 
     evaluate("TR", TotalResidual(), excitation_8s, pushed_8s)
     evaluate("GMM", GMMDetector(max_components=2), excitation_8s, pushed_8s)
+
+
+SMALL_DECAY = FreeDecayRelease(LowPassedGMM(GMMDetector(max_components=2)),
+                               FreeDecayLowPassedGMM(GMMDetector(max_components=2)))
+
+
+@pytest.mark.parametrize("detector", [TotalResidual(), GMMDetector(max_components=2), SMALL_DECAY],
+                         ids=["TR", "GMM", "GMM-lp-decay"])
+def test_the_digest_holds_every_detectors_module_whose_code_an_evaluation_runs(excitation_8s, pushed_8s, detector):
+    """Every detectors module with a Python function called while the detector is evaluated (a profile hook sees
+    each call) is among the files its digest hashes; GMM-lp-decay runs five modules' code, so the check has teeth."""
+    package = ROOT / "detectors"
+    ran = set()
+
+    def hook(frame, event, arg):
+        if event == "call" and (path := Path(frame.f_code.co_filename)).is_relative_to(package):
+            ran.add(path)
+
+    sys.setprofile(hook)
+    try:
+        evaluate("probe", detector, excitation_8s, pushed_8s)
+    finally:
+        sys.setprofile(None)
+    own = {Path(sys.modules[c.__module__].__file__).resolve() for c in detector_classes(detector)}
+    assert ran and ran <= imported_files(own)
+    if detector is SMALL_DECAY:
+        assert {package / f for f in ("free_decay.py", "release.py", "smoothed.py", "gmm.py", "base.py")} <= ran
 
 
 def test_scoring_covers_every_module_an_evaluation_imports(evaluated):
