@@ -39,9 +39,10 @@ def leaderboard_command(args: argparse.Namespace) -> int:
         return _tier_map(args, spec, detectors, start)
     if args.tier is not None:
         spec = spec.with_tier(args.tier)
-    result = run_leaderboard(spec, detectors, checked_cache(args), jobs=args.jobs, progress=not args.no_progress,
+    cache = checked_cache(args)
+    result = run_leaderboard(spec, detectors, cache, jobs=args.jobs, progress=not args.no_progress,
                              backend=args.backend)
-    files = write_outputs(result, args.out, args.force, jobs=args.jobs)
+    files = write_outputs(result, args.out, args.force, jobs=args.jobs, figures=cache / "figures")
     print(f"{result.description}\n")
     print(markdown_table(result.table(), can_rank=result.can_rank))
     print(f"\nwrote {', '.join(str(p) for p in files.values())} and ROC plots in {time.perf_counter() - start:.0f} s")
@@ -54,9 +55,10 @@ def _tier_map(args: argparse.Namespace, spec, detectors, start: float) -> int:
     from eval.report.tier_map import tier_map_markdown, write_tier_map
     from gmmcd_env.sim.tiers import TIERS
 
-    results = run_tier_map(spec, list(TIERS), detectors, checked_cache(args), jobs=args.jobs,
+    cache = checked_cache(args)
+    results = run_tier_map(spec, list(TIERS), detectors, cache, jobs=args.jobs,
                            progress=not args.no_progress, backend=args.backend)
-    files = write_tier_map(results, args.out, args.force, jobs=args.jobs)
+    files = write_tier_map(results, args.out, args.force, jobs=args.jobs, figures=cache / "figures")
     print(tier_map_markdown(tier_map({tier: result.per_arm() for tier, result in results.items()})))
     print(f"wrote {', '.join(str(p) for p in files.values())} and one leaderboard per tier in "
           f"{time.perf_counter() - start:.0f} s")

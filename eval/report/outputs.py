@@ -13,7 +13,6 @@ import re
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
@@ -21,8 +20,8 @@ from detectors.base import sample_scores
 from eval import stats
 from eval.bench.leaderboard import LeaderboardResult
 from eval.output_dir import output_dir
-from eval.parallel import parallel_map
 from eval.report import paper_figures
+from eval.report.figure_cache import draw_all
 from eval.report.html_report import html_report
 from eval.report.roc_plots import detector_rocs, mean_roc, plot_all, plot_roc
 from eval.report.tables import markdown_table
@@ -64,15 +63,11 @@ def paper_figure_paths(result: LeaderboardResult, out: Path) -> dict[str, Path]:
     return {name: task() for name, task in paper_figure_tasks(result, out).items()}
 
 
-def _draw(task: Callable[[], Any]) -> Any:
-    """Run one drawing task (a module-level function for the pool)."""
-    return task()
-
-
-def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = False, jobs: int = 1) -> dict[str, Path]:
+def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = False, jobs: int = 1,
+                  figures: Path | None = None) -> dict[str, Path]:
     """Write every output into ``out`` (replacing an earlier run's; see ``eval.output_dir`` for
-    ``force`` and what is refused), the figures drawn on ``jobs`` workers (0 = one per core), and return the main
-    files."""
+    ``force`` and what is refused), the figures drawn on ``jobs`` workers (0 = one per core) or copied from the
+    ``figures`` cache directory (``eval.report.figure_cache``; None: all drawn), and return the main files."""
     out = Path(out)
     with output_dir(out, force) as tmp:
         table = result.table()
@@ -97,7 +92,7 @@ def write_outputs(result: LeaderboardResult, out: str | Path, force: bool = Fals
                  "all": partial(plot_all, result.name, means, images["all"]),
                  **{name: partial(plot_roc, name, result.name, rocs[name], means[name], images[name]) for name in names}}
         paper = paper_figure_tasks(result, tmp)  # the slowest first, so that no worker is left with one at the end
-        drawn = parallel_map(_draw, [(task,) for task in (*paper.values(), *tasks.values())], jobs)
+        drawn = draw_all([*paper.values(), *tasks.values()], figures, jobs)
         figures = dict(zip(paper, drawn))
         (tmp / "report.html").write_text(html_report(result, table, images, figures, by_kind, by_target))
     return {name: out / name for name in ("leaderboard.csv", "leaderboard.md", "report.html")}

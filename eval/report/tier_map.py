@@ -104,15 +104,16 @@ def heat_map(tiers: TierMap, path: Path) -> Path:
 
 
 def write_tier_map(results: dict[str, LeaderboardResult], out: str | Path, force: bool = False,
-                   jobs: int = 1) -> dict[str, Path]:
-    """Each tier's leaderboard in ``out/<tier>/`` (its figures drawn on ``jobs`` workers, 0 = one per core) and the
+                   jobs: int = 1, figures: Path | None = None) -> dict[str, Path]:
+    """Each tier's leaderboard in ``out/<tier>/`` (its figures drawn on ``jobs`` workers, 0 = one per core, or copied
+    from the ``figures`` cache) and the
     tier map beside them (``tier_map.csv``, ``tier_pairs.csv``, ``tier_kendall.csv``, ``tier_map.md``,
     ``tier_map.png``, ``report.html``)."""
     out = Path(out)
     tiers = tier_map({tier: result.per_arm() for tier, result in results.items()})
     with output_dir(out, force) as tmp:
         for tier, result in results.items():
-            write_outputs(result, tmp / tier, jobs=jobs)
+            write_outputs(result, tmp / tier, jobs=jobs, figures=figures)
         tiers.headline.to_csv(tmp / "tier_map.csv", index=False)
         tiers.pair.to_csv(tmp / "tier_pairs.csv", index=False)
         tiers.winners.to_csv(tmp / "tier_winners.csv", index=False)

@@ -43,9 +43,11 @@ def _source_file(cls: type) -> Path | None:
         return None
 
 
-def _imported_names(path: Path) -> set[str]:
+@functools.cache
+def _imported_names(path: Path) -> frozenset[str]:
     """The dotted names every import statement of the source at ``path`` names (those inside functions too), and
-    for ``from a import b`` also ``a.b``, which may be a module; relative imports resolved inside ``ROOT``."""
+    for ``from a import b`` also ``a.b``, which may be a module; relative imports resolved inside ``ROOT``. Parsed
+    once per file and process, as the files are read once for ``scoring_digest``."""
     names = set()
     for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
         if isinstance(node, ast.Import):
@@ -58,7 +60,7 @@ def _imported_names(path: Path) -> set[str]:
                 package = path.relative_to(ROOT).parent.parts
                 module = ".".join((*package[: len(package) - node.level + 1], *([module] if module else [])))
             names |= {module, *(f"{module}.{alias.name}" for alias in node.names)}
-    return names
+    return frozenset(names)
 
 
 def imported_files(starts: Iterable[Path]) -> set[Path]:
