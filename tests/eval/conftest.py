@@ -21,6 +21,12 @@ def result(cache):
 
 
 @pytest.fixture(scope="session")
+def figures(tmp_path_factory):
+    """A figure cache (``eval.report.figure_cache``) the output tests share, so that each figure is drawn once."""
+    return tmp_path_factory.mktemp("figures")
+
+
+@pytest.fixture(scope="session")
 def frames(result, cache):
     """The tiny benchmark's fitting and test data (from the cache the leaderboard filled)."""
     arm = TINY.arms()[0]

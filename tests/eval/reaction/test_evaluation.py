@@ -14,9 +14,11 @@ def test_evaluate_reaction_quick_writes_the_table(tmp_path, monkeypatch):
     pytest.importorskip("rliable")
     from eval.cli import evaluate_reaction
     from eval.cli.main import main
+    from eval.reaction import evaluation as reaction_evaluation
 
     monkeypatch.setattr(evaluate_reaction, "QUICK_TIMESTEPS", 128)
     monkeypatch.setattr(evaluate_reaction, "QUICK_EPISODES", 2)
+    monkeypatch.setattr(reaction_evaluation, "RLIABLE_RESAMPLES", 200)  # the CIs are not what this test checks
     out = tmp_path / "reaction"
     assert main(["evaluate-reaction", "--quick", "--scenario", "hand", "--trigger", "truth", "--jobs", "1",
                  "--no-progress", "--out", str(out)]) == 0

@@ -1,4 +1,8 @@
-"""eval.report.outputs.write_outputs: every file, written whole, replacing only gmmcd's own."""
+"""eval.report.outputs.write_outputs: every file, written whole, replacing only gmmcd's own.
+
+The tests of the directory's handling share one figure cache (``figures``), so that the figures are drawn once; a
+plot monkeypatched to fail has another key, so it is drawn (and fails) all the same. Drawing itself is checked
+without the cache (two workers against one) and in ``test_figure_cache.py``."""
 
 
 
@@ -21,11 +25,11 @@ def snapshot(directory):
     return {p.relative_to(directory): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
 
 
-def test_write_outputs(result, tmp_path):
+def test_write_outputs(result, tmp_path, figures):
     """CSVs, Markdown, one ROC PNG per detector plus the overlay, the CD diagram, the paper's figures and a
     self-contained HTML report; a one-arm run says it is too small to rank."""
     out = tmp_path / "out"
-    write_outputs(result, out)
+    write_outputs(result, out, figures=figures)
     table = result.table()
     csv = pd.read_csv(out / "leaderboard.csv")
     assert list(csv.detector) == list(table.detector)
@@ -54,18 +58,18 @@ def test_write_outputs(result, tmp_path):
         assert f"<td>{name}</td>" in report
 
 
-def test_write_outputs_replaces_only_its_own_files(result, tmp_path):
+def test_write_outputs_replaces_only_its_own_files(result, tmp_path, figures):
     """Writing again replaces the earlier output's files (one it no longer writes disappears) and keeps a
     file the user put there; the directory has the permissions the umask gives, not mkdtemp's 0700."""
     out = tmp_path / "out"
-    write_outputs(result, out)
+    write_outputs(result, out, figures=figures)
     assert (out / "roc_gmm.png").exists()
     assert out.stat().st_mode & 0o777 == 0o777 & ~current_umask()
     (out / "notes.txt").write_text("mine")
     only_tr = eval.bench.leaderboard.LeaderboardResult(result.name, result.description,
                                                  {k: v for k, v in result.evaluations.items() if k[0] == "TR"},
                                                  result.arms, result.paths)
-    write_outputs(only_tr, out)
+    write_outputs(only_tr, out, figures=figures)
     assert (out / "notes.txt").read_text() == "mine"
     assert not (out / "roc_gmm.png").exists() and (out / "roc_tr.png").exists()
     assert list(pd.read_csv(out / "leaderboard.csv").detector) == ["TR"]
@@ -78,29 +82,29 @@ def current_umask():
     return mask
 
 
-def test_write_outputs_refuses_a_directory_it_did_not_write(result, tmp_path):
+def test_write_outputs_refuses_a_directory_it_did_not_write(result, tmp_path, figures):
     """A non-empty directory gmmcd did not write is refused, its files untouched; with force the outputs
     go in beside them. A file of the user's with an output's name is never overwritten."""
     out = tmp_path / "thesis"
     out.mkdir()
     (out / "thesis.tex").write_text("chapter 1")
     with pytest.raises(FileExistsError, match="not an output of gmmcd.*thesis.tex.*--force"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     assert snapshot(out) == {pathlib.Path("thesis.tex"): b"chapter 1"}
-    write_outputs(result, out, force=True)
+    write_outputs(result, out, force=True, figures=figures)
     assert (out / "thesis.tex").read_text() == "chapter 1" and (out / "leaderboard.csv").exists()
     (out / "leaderboard.md").write_text("my edits")
     with pytest.raises(FileExistsError, match="leaderboard.md was not written by gmmcd"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     assert (out / "leaderboard.md").read_text() == "my edits" and (out / "thesis.tex").exists()
 
 
-def test_write_outputs_refuses_a_file(result, tmp_path):
+def test_write_outputs_refuses_a_file(result, tmp_path, figures):
     """An existing file as the output directory is refused, left as it was, with nothing beside it."""
     out = tmp_path / "report"
     out.write_text("keep me")
     with pytest.raises(NotADirectoryError, match="not a directory"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     assert out.read_text() == "keep me" and [p.name for p in tmp_path.iterdir()] == ["report"]
 
 
@@ -108,32 +112,32 @@ def _fail(*args, **kwargs):
     raise RuntimeError("plotting failed")
 
 
-def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch):
+def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch, figures):
     """A write failing midway leaves no `out` (none was there) and no temporary directory."""
     out = tmp_path / "out"
     monkeypatch.setattr(eval.report.outputs, "plot_all", _fail)
     with pytest.raises(RuntimeError, match="plotting failed"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     assert list(tmp_path.iterdir()) == []
 
 
-def test_failed_write_keeps_the_earlier_output(result, tmp_path, monkeypatch):
+def test_failed_write_keeps_the_earlier_output(result, tmp_path, monkeypatch, figures):
     """A write failing midway leaves an earlier run's `out` untouched, with nothing beside it."""
     out = tmp_path / "out"
-    write_outputs(result, out)
+    write_outputs(result, out, figures=figures)
     (out / "mine.txt").write_text("kept")
     before = snapshot(out)
     monkeypatch.setattr(eval.report.outputs, "plot_all", _fail)
     with pytest.raises(RuntimeError, match="plotting failed"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     assert snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 
-def test_failed_swap_keeps_the_earlier_output(result, tmp_path, monkeypatch):
+def test_failed_swap_keeps_the_earlier_output(result, tmp_path, monkeypatch, figures):
     """If moving the new output into place fails, the earlier run's `out` is still there, untouched."""
     out = tmp_path / "out"
-    write_outputs(result, out)
+    write_outputs(result, out, figures=figures)
     before = snapshot(out)
     rename = pathlib.Path.rename
 
@@ -144,7 +148,7 @@ def test_failed_swap_keeps_the_earlier_output(result, tmp_path, monkeypatch):
 
     monkeypatch.setattr(pathlib.Path, "rename", failing_rename)
     with pytest.raises(OSError, match="rename failed"):
-        write_outputs(result, out)
+        write_outputs(result, out, figures=figures)
     monkeypatch.undo()
     assert out.is_dir() and snapshot(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
