@@ -9,6 +9,11 @@ seeded otherwise is fitted afresh every time, as its fits may differ). It stores
 copies, so no caller can alter a cached fit, and keeps the ``maxsize`` most recently used ones (a
 2-D mixture pickles to about 2 kB). A lock guards the table for threads; each process of a pool has
 its own cache.
+
+Inside ``on_disk(directory)`` a fit missing from memory is also looked up in, and written to, ``directory`` (one
+checksummed pickle per fit, its name the hash of the key and of scikit-learn's and numpy's versions): the
+leaderboard passes its cache's ``mixtures/``, so that a rerun after an edit to one detector refits none of the
+mixtures it shares with the others, in any process.
 """
 
 from __future__ import annotations
@@ -17,10 +22,17 @@ import hashlib
 import os
 import pickle
 import threading
+import warnings
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
+import sklearn
 from sklearn.mixture import GaussianMixture
+
+from gmmcd_env.utils.files import read_checksummed_pickle, write_checksummed_pickle
 
 
 class MixtureCache:
@@ -31,25 +43,77 @@ class MixtureCache:
         self.hits = self.misses = 0
         self._table: OrderedDict[tuple, bytes] = OrderedDict()
         self._lock = threading.Lock()
+        self.directory: Path | None = None
+
+    @contextmanager
+    def on_disk(self, directory: Path | None) -> Iterator[None]:
+        """Within the block, fits missing from memory are also read from and written to ``directory`` (None: not)."""
+        before, self.directory = self.directory, (Path(directory) if directory is not None else None)
+        try:
+            yield
+        finally:
+            self.directory = before
 
     def fit(self, model: GaussianMixture, features: np.ndarray) -> GaussianMixture:
         """``model`` fitted on ``features``: a copy of the cached fit if there is one, else ``model.fit(features)``."""
         if not isinstance(model.random_state, (int, np.integer)):
             return model.fit(features)
         key = self._key(model, features)
+        stored = self._stored(key)
         with self._lock:
             blob = self._table.get(key)
             if blob is not None:
                 self._table.move_to_end(key)
                 self.hits += 1
-                return pickle.loads(blob)
-            self.misses += 1
-        fitted = model.fit(features)  # outside the lock: another thread may fit the same, which is harmless
+        if blob is not None:
+            if stored is not None and not stored.is_file():  # fitted before on_disk: the directory holds it too
+                self._write(stored, blob)
+            return pickle.loads(blob)
+        blob = self._read(stored) if stored is not None else None
         with self._lock:
-            self._table[key] = pickle.dumps(fitted)
+            if blob is not None:
+                self.hits += 1
+            else:
+                self.misses += 1
+        if blob is None:
+            fitted = model.fit(features)  # outside the lock: another thread may fit the same, which is harmless
+            blob = pickle.dumps(fitted)
+            if stored is not None:
+                self._write(stored, blob)
+        else:
+            fitted = pickle.loads(blob)
+        with self._lock:
+            self._table[key] = blob
             while len(self._table) > self.maxsize:
                 self._table.popitem(last=False)
         return fitted
+
+    def _stored(self, key: tuple) -> Path | None:
+        """The file of ``key``'s fit in ``directory`` (None: no directory)."""
+        if self.directory is None:
+            return None
+        name = hashlib.sha256(repr((key, sklearn.__version__, np.__version__)).encode()).hexdigest()[:32]
+        return self.directory / f"{name}.pickle"
+
+    @staticmethod
+    def _write(path: Path, blob: bytes) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_checksummed_pickle(path, blob)
+
+    @staticmethod
+    def _read(path: Path) -> bytes | None:
+        """The pickled fit at ``path``, or None if there is none or it is damaged (warned of: it is fitted again)."""
+        if not path.is_file():
+            return None
+        try:
+            blob = read_checksummed_pickle(path)
+            if not isinstance(blob, bytes) or not isinstance(pickle.loads(blob), GaussianMixture):
+                raise ValueError("holds no fitted mixture")
+            return blob
+        except Exception as err:  # a damaged or foreign file (unpickling raises many kinds): fit again
+            warnings.warn(f"mixture cache: could not read {path.name} ({err}); fitting again", RuntimeWarning,
+                          stacklevel=3)
+            return None
 
     def clear(self) -> None:
         """Forget every fit and reset the hit and miss counts."""

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from detectors.base import shared_fits_key
+from detectors.mixture_cache import MIXTURES
 from eval import stats
 from eval.bench.rollouts import CacheWarning, ensure_rollouts, load
 from eval.bench.specs import ArmRuns, BenchmarkSpec, Run
@@ -223,14 +224,16 @@ def evaluation_groups(detectors: Sequence[tuple]) -> list[list[tuple]]:
 
 
 def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tuple[str, object, Path | None]],
-                  headline: str = "all") -> list[Evaluation]:
-    """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers."""
+                  headline: str = "all", mixtures: Path | None = None) -> list[Evaluation]:
+    """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers; the
+    mixtures fitted are kept in and read from ``mixtures`` (``detectors.mixture_cache``; None: in memory only)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
     evaluations = []
-    for name, detector, path in detectors:
-        evaluations.append(evaluate(name, detector, fit, test, headline))
-        if path is not None:
-            _write_evaluation(path, evaluations[-1])
+    with MIXTURES.on_disk(mixtures):
+        for name, detector, path in detectors:
+            evaluations.append(evaluate(name, detector, fit, test, headline))
+            if path is not None:
+                _write_evaluation(path, evaluations[-1])
     return evaluations
 
 
@@ -266,7 +269,7 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
     # worker waits idle while another fits a whole arm; many arms: one job per arm, which loads its data once.
     workers = jobs or os.cpu_count() or 1
     split = workers > 1 and len(todo) < ARMS_PER_WORKER_TO_SPLIT * workers
-    work = [(arm, paths, group, spec.headline) for arm, missing in todo
+    work = [(arm, paths, group, spec.headline, Path(cache) / "mixtures") for arm, missing in todo
             for group in (evaluation_groups(missing) if split else [missing])]
     with tqdm(total=len(work), desc=f"evaluations ({len(todo)} arms x {len(detectors)} detectors, in {len(work)} jobs)",
               disable=not progress, leave=False) as bar:

@@ -9,6 +9,7 @@ from sklearn.mixture import GaussianMixture
 from detectors import GMMCV, REGISTRY, GMMBic, GMMDetector, bic_elbow
 from detectors.gmm import best_held_out, fold_labels
 from detectors.mixture_cache import MIXTURES, MixtureCache
+from gmmcd_env.utils.files import read_checksummed_pickle
 
 RULES = {"GMM": "elbow", "GMM-bic": "bic", "GMM-cv": "cv"}
 
@@ -237,3 +238,43 @@ def test_cache_key_and_bound():
     assert (cache.hits, cache.misses, len(cache)) == (1, 5, 2)
     cache.fit(GaussianMixture(1, random_state=None), x)
     assert (cache.hits, cache.misses, len(cache)) == (1, 5, 2)
+
+
+def test_fits_on_disk_serve_a_fresh_process_without_fitting(tmp_path, monkeypatch):
+    """Inside ``on_disk`` every fit is written to the directory; a cache with an empty memory (a fresh process) then
+    reads each one back, fitting nothing, and the detector's results are the same to the bit."""
+    x = np.random.default_rng(1).normal(size=(400, 2))
+    first = MixtureCache()
+    with first.on_disk(tmp_path):
+        fitted = [first.fit(GaussianMixture(k, random_state=0), x) for k in (1, 2, 3)]
+    assert first.directory is None and len(list(tmp_path.glob("*.pickle"))) == 3 and first.misses == 3
+
+    def no_fitting(self, *args, **kwargs):
+        raise AssertionError("fitted although the fit was on disk")
+
+    fresh = MixtureCache()
+    with fresh.on_disk(tmp_path), monkeypatch.context() as m:
+        m.setattr(GaussianMixture, "fit", no_fitting)
+        again = [fresh.fit(GaussianMixture(k, random_state=0), x) for k in (1, 2, 3)]
+    assert (fresh.hits, fresh.misses) == (3, 0)
+    for a, b in zip(fitted, again):
+        np.testing.assert_array_equal(a.means_, b.means_)
+        np.testing.assert_array_equal(a.covariances_, b.covariances_)
+    with fresh.on_disk(tmp_path):  # other data: another key, fitted
+        fresh.fit(GaussianMixture(1, random_state=0), x + 1.0)
+    assert fresh.misses == 1 and len(list(tmp_path.glob("*.pickle"))) == 4
+
+
+def test_a_damaged_fit_on_disk_is_warned_of_and_fitted_again(tmp_path):
+    x = np.random.default_rng(2).normal(size=(300, 2))
+    cache = MixtureCache()
+    with cache.on_disk(tmp_path):
+        cache.fit(GaussianMixture(2, random_state=0), x)
+    (stored,) = tmp_path.glob("*.pickle")
+    stored.write_bytes(b"damaged")
+    fresh = MixtureCache()
+    with fresh.on_disk(tmp_path), pytest.warns(RuntimeWarning, match="fitting again"):
+        refit = fresh.fit(GaussianMixture(2, random_state=0), x)
+    assert fresh.misses == 1 and refit.converged_
+    assert isinstance(read_checksummed_pickle(stored), bytes)  # written again, whole
+

@@ -105,3 +105,12 @@ def test_foreign_evaluation_in_the_cache(result, cache, monkeypatch):
     pd.testing.assert_frame_equal(again.table(), result.table())
 
 
+def test_the_leaderboard_keeps_its_mixtures_in_its_cache(tmp_path):
+    """run_leaderboard's workers fit inside ``on_disk(cache / "mixtures")``: after a run the fits are there."""
+    from detectors import load_detector
+    from detectors.mixture_cache import MIXTURES
+    from eval import run_leaderboard
+    from tests.eval.tiny import TINY
+
+    run_leaderboard(TINY, [load_detector("GMM")], cache=tmp_path, jobs=1, progress=False)
+    assert len(list((tmp_path / "mixtures").glob("*.pickle"))) > 0 and MIXTURES.directory is None
