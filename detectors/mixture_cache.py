@@ -69,20 +69,19 @@ class MixtureCache:
             if stored is not None and not stored.is_file():  # fitted before on_disk: the directory holds it too
                 self._write(stored, blob)
             return pickle.loads(blob)
-        blob = self._read(stored) if stored is not None else None
-        with self._lock:
-            if blob is not None:
-                self.hits += 1
-            else:
-                self.misses += 1
-        if blob is None:
+        found = self._read(stored) if stored is not None else None
+        if found is None:
             fitted = model.fit(features)  # outside the lock: another thread may fit the same, which is harmless
             blob = pickle.dumps(fitted)
             if stored is not None:
                 self._write(stored, blob)
         else:
-            fitted = pickle.loads(blob)
+            blob, fitted = found
         with self._lock:
+            if found is None:
+                self.misses += 1
+            else:
+                self.hits += 1
             self._table[key] = blob
             while len(self._table) > self.maxsize:
                 self._table.popitem(last=False)
@@ -101,15 +100,17 @@ class MixtureCache:
         write_checksummed_pickle(path, blob)
 
     @staticmethod
-    def _read(path: Path) -> bytes | None:
-        """The pickled fit at ``path``, or None if there is none or it is damaged (warned of: it is fitted again)."""
+    def _read(path: Path) -> tuple[bytes, GaussianMixture] | None:
+        """The pickled fit at ``path`` and the mixture it holds, or None if there is none or it is damaged (warned of:
+        it is fitted again)."""
         if not path.is_file():
             return None
         try:
             blob = read_checksummed_pickle(path)
-            if not isinstance(blob, bytes) or not isinstance(pickle.loads(blob), GaussianMixture):
+            fitted = pickle.loads(blob) if isinstance(blob, bytes) else None
+            if not isinstance(fitted, GaussianMixture):
                 raise ValueError("holds no fitted mixture")
-            return blob
+            return blob, fitted
         except Exception as err:  # a damaged or foreign file (unpickling raises many kinds): fit again
             warnings.warn(f"mixture cache: could not read {path.name} ({err}); fitting again", RuntimeWarning,
                           stacklevel=3)

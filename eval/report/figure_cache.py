@@ -64,13 +64,15 @@ def draw_all(tasks: list[partial], cache: Path | None, jobs: int = 1) -> list[Pa
     """Each drawing task's figure, in order: copied from ``cache`` where it holds the task's key, the others drawn on
     ``jobs`` workers (0 = one per core) and stored there (``cache`` None: all drawn, none stored)."""
     outs = [_output_path(task) for task in tasks]
-    stored = [cache / f"{figure_key(task)}.png.pickle" for task in tasks] if cache is not None else [None] * len(tasks)
-    missing = [i for i, path in enumerate(stored) if path is None or not _copied(path, outs[i])]
+    if cache is None:
+        parallel_map(_draw, [(task,) for task in tasks], jobs)
+        return outs
+    stored = [cache / f"{figure_key(task)}.png.pickle" for task in tasks]
+    missing = [i for i, (path, out) in enumerate(zip(stored, outs)) if not _copied(path, out)]
     parallel_map(_draw, [(tasks[i],) for i in missing], jobs)
-    if cache is not None:
-        cache.mkdir(parents=True, exist_ok=True)
-        for i in missing:
-            write_checksummed_pickle(stored[i], outs[i].read_bytes())
+    cache.mkdir(parents=True, exist_ok=True)
+    for i in missing:
+        write_checksummed_pickle(stored[i], outs[i].read_bytes())
     return outs
 
 

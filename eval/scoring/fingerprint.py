@@ -47,7 +47,8 @@ def _source_file(cls: type) -> Path | None:
 def _imported_names(path: Path) -> frozenset[str]:
     """The dotted names every import statement of the source at ``path`` names (those inside functions too), and
     for ``from a import b`` also ``a.b``, which may be a module; relative imports resolved inside ``ROOT``. Parsed
-    once per file and process, as the files are read once for ``scoring_digest``."""
+    once per file and process (every digest of a run parses the same files): a process that changes a file's imports
+    must clear it, as the tests do."""
     names = set()
     for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
         if isinstance(node, ast.Import):

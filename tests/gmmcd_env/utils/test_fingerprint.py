@@ -21,7 +21,7 @@ from detectors import (
     TotalResidual,
 )
 from eval.scoring.evaluation import evaluate
-from eval.scoring.fingerprint import ROOT, SCORING, detector_classes, imported_files, scoring_digest
+from eval.scoring.fingerprint import ROOT, SCORING, _imported_names, detector_classes, imported_files, scoring_digest
 from gmmcd_env.utils.fingerprint import PACKAGE, SIMULATION, simulator_fingerprint, source_digest, source_files
 
 PACKAGES = ("gmmcd_env", "detectors", "eval")
@@ -37,10 +37,12 @@ def copy(tmp_path):
 
 @pytest.fixture(autouse=True)
 def fresh_scoring_digest():
-    """``scoring_digest`` is cached per class: no test sees another's (or a copy's) digest."""
+    """``scoring_digest`` is cached per class, the files' imports per path: no test sees another's (or a copy's)."""
     scoring_digest.cache_clear()
+    _imported_names.cache_clear()
     yield
     scoring_digest.cache_clear()
+    _imported_names.cache_clear()
 
 
 def edit(path: Path) -> None:
