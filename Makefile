@@ -27,10 +27,11 @@ leaderboard-full: setup
 demo: setup
 	$(BIN)/gmmcd demo
 
-# The layers contract first (import-linter, pyproject.toml), then every test on every core (pytest-xdist).
+# The layers contract first (import-linter, pyproject.toml), then every test on every core (pytest-xdist; the
+# tests of a costly shared fixture grouped on one worker, see tests/detectors/conftest.py).
 test: setup
 	$(BIN)/lint-imports
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 lint: setup
 	$(BIN)/ruff check .

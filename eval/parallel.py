@@ -8,9 +8,8 @@ has not started, terminates the workers and re-raises at once, without waiting f
 ``backend="ray"`` runs the tasks as Ray tasks, at most ``jobs`` at a time; it starts a local Ray
 (``ray.init(num_cpus=jobs)``, its workers at normal priority) unless Ray is already initialised,
 e.g. connected to a cluster, whose workers must then see the same cache directory. Ray starts its
-workers with one BLAS thread; they run each task with the caller's number instead, as pool workers
-(forked) and the caller itself do: the simulator's excitation trajectories (a least-squares
-optimisation) come out differently on another number of BLAS threads.
+workers with one BLAS thread, which changes nothing: the one computation that depended on the number of BLAS
+threads, the simulator's excitation trajectory, runs on a fixed number (``gmmcd_env.tasks.trajectories``).
 """
 
 from __future__ import annotations
@@ -48,21 +47,6 @@ def _die_with(parent: int) -> None:
         threading.Thread(target=watch, daemon=True).start()
 
 
-def _blas_threads() -> int | None:
-    """The number of threads this process's BLAS runs on (None: no BLAS found)."""
-    from threadpoolctl import threadpool_info
-
-    return max((pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"), default=None)
-
-
-def _with_blas_threads(threads: int | None, fn: Callable[..., Any], *args: Any) -> Any:
-    """``fn(*args)`` with BLAS on ``threads`` threads (a Ray task)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(threads, user_api="blas"):
-        return fn(*args)
-
-
 def _ray_map(fn: Callable[..., Any], tasks: Sequence[tuple], jobs: int, workers: int,
              progress: Callable[[int], None] | None) -> list[Any]:
     try:
@@ -72,17 +56,17 @@ def _ray_map(fn: Callable[..., Any], tasks: Sequence[tuple], jobs: int, workers:
     if not ray.is_initialized():  # Ray nices its workers (15); run them at the caller's priority, as the pool's
         ray.init(num_cpus=jobs or None, include_dashboard=False, log_to_driver=False,
                  _system_config={"worker_niceness": 0})
-    remote, threads = ray.remote(_with_blas_threads), _blas_threads()
+    remote = ray.remote(fn)
     results: list[Any] = [None] * len(tasks)
     queue = iter(enumerate(tasks))
-    pending = {remote.remote(threads, fn, *task): i for i, task in itertools.islice(queue, workers)}
+    pending = {remote.remote(*task): i for i, task in itertools.islice(queue, workers)}
     try:
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             results[pending.pop(done[0])] = ray.get(done[0])
             if progress:
                 progress(1)
-            pending.update({remote.remote(threads, fn, *task): i for i, task in itertools.islice(queue, 1)})
+            pending.update({remote.remote(*task): i for i, task in itertools.islice(queue, 1)})
     except BaseException:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import qr
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.sim.arm import JOINT_LIMITS, MAX_VELOCITY
@@ -20,6 +21,12 @@ from gmmcd_env.sim.workspace import margins
 
 EXCITATION_PERIOD = 20.0  # s
 EXCITATION_HARMONICS = 10  # highest harmonic 10 / 20 s = 0.5 Hz
+# OpenBLAS's threads split its sums differently for each thread count, and SLSQP's iterates move in the last bits
+# with them (7e-12 in the coefficients between 1 and 2 threads); the encoders and the controller then amplify that
+# into rollouts that differ by whole newton-metres. The optimisation therefore runs on a fixed count, the one every
+# stored reference and table was made with (the 2-core machine's default), whatever the machine's cores or
+# OMP_NUM_THREADS, so that a run is reproducible on any core count of the same CPU type.
+EXCITATION_BLAS_THREADS = 2
 LIMIT_MARGIN = math.radians(10.0)  # excitation keeps this far from the joint limits (pushes deflect the arm)
 EXCITATION_HOME = np.radians([20.0, 100.0, 0.0, 40.0])  # centre of the random initial guesses
 
@@ -169,7 +176,13 @@ def excitation_trajectory(seed: int = 0, harmonics: int = EXCITATION_HARMONICS, 
     """An excitation trajectory: random Fourier coefficients moved to the nearest point that satisfies
     the constraints (joint limits with a margin, 180 deg/s, the workspace, at rest with zero
     acceleration at t = 0), as in Section III-B: the constraints are optimised, not the excitation.
+    It is computed on ``EXCITATION_BLAS_THREADS`` BLAS threads on any machine.
     """
+    with threadpool_limits(EXCITATION_BLAS_THREADS, user_api="blas"):
+        return _optimised_excitation(seed, harmonics, period, samples)
+
+
+def _optimised_excitation(seed: int, harmonics: int, period: float, samples: int) -> FourierTrajectory:
     n = N_JOINTS
     t = np.linspace(0.0, period, samples, endpoint=False)
     pos, vel = _basis(t, harmonics, period)

@@ -1,5 +1,7 @@
 """The detector tests' shared data: the simulator's 8 s runs (from the root conftest) and fitted detectors."""
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -18,6 +20,15 @@ def fit_data(excitation_8s):
 def test_data(pushed_8s):
     """Test motion with pushes, 8 s (seed 1: two strong observable pushes, on the upper arm and the forearm)."""
     return pushed_8s
+
+
+def pytest_collection_modifyitems(items):
+    """The tests of ``fitted`` run on one xdist worker (``--dist loadgroup``), so that it is fitted once, not once
+    per worker."""
+    here = Path(__file__).parent
+    for item in items:  # every item of the session comes here: only this directory's use this fixture
+        if item.path.is_relative_to(here) and "fitted" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("fitted"))
 
 
 @pytest.fixture(scope="session")

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.special import logsumexp
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
@@ -208,15 +209,16 @@ def adapting_the_slow_way(det, qd, r, dt):
         scores, responsibilities = [], []
         for j, components in enumerate(mixtures):
             x = np.array([qd[i, j], r[i, j]])
-            densities = []
+            log_densities = []  # in logs, as the kernel: far from every component a density underflows to 0
             for c in components:
                 mu = c["mu"]
                 cov = c["second"] - np.outer(mu, mu) + 1e-6 * np.eye(2)
                 d = x - mu
-                normal = np.exp(-0.5 * d @ np.linalg.solve(cov, d)) / (2 * np.pi * np.sqrt(np.linalg.det(cov)))
-                densities.append(c["w"] * normal)
-            scores.append(-np.log(sum(densities)))
-            responsibilities.append(np.array(densities) / sum(densities))
+                log_normal = -0.5 * d @ np.linalg.solve(cov, d) - np.log(2 * np.pi * np.sqrt(np.linalg.det(cov)))
+                log_densities.append(np.log(c["w"]) + log_normal)
+            log_total = logsumexp(log_densities)
+            scores.append(-log_total)
+            responsibilities.append(np.exp(np.array(log_densities) - log_total))
         out.append(max(scores))
         if max(scores) <= det.threshold_ and dt[i] > 0:
             eta = min(1.0, dt[i] / det.time_constant)

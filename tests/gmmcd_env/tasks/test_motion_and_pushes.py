@@ -66,6 +66,21 @@ def test_excitation_is_cached_and_seeded():
     assert not np.allclose(excitation_trajectory(1).a, excitation_trajectory(2).a)
 
 
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_excitation_is_the_same_on_any_blas_thread_count(seed):
+    """The excitation is bit for bit the same whatever BLAS threads the caller runs on (SLSQP's iterates moved with
+    them in the last bits, which a rollout amplifies into newton-metres): a run reproduces on any core count."""
+    from threadpoolctl import threadpool_limits
+
+    trajectories = []
+    for threads in (1, 3):
+        with threadpool_limits(threads, user_api="blas"):
+            trajectories.append(excitation_trajectory.__wrapped__(seed))  # past the cache
+    one, three = trajectories
+    assert one.q0.tobytes() == three.q0.tobytes()
+    assert one.a.tobytes() == three.a.tobytes() and one.b.tobytes() == three.b.tobytes()
+
 def constant_speed_runs(qd, qdd, min_steps):
     """Number of runs of at least ``min_steps`` samples at a constant, non-zero speed."""
     flat = (np.abs(qdd) < 1e-12) & (np.abs(qd) > 1e-3)
