@@ -19,6 +19,7 @@ from scipy.optimize import least_squares
 
 from detectors.base import Detector
 from gmmcd_env.core.stribeck import NOMINAL_FRICTION, StribeckParams, stribeck_torque
+from gmmcd_env.utils.blas import fixed_blas_threads
 
 
 class _NormalisedResidual(Detector):
@@ -87,8 +88,9 @@ class IdentifiedFriction(_NormalisedResidual):
 
         start = [p.coulomb, p.static - p.coulomb, p.viscous, np.log(p.stribeck_velocity)]
         lower, upper = [0.0, 0.0, 0.0, np.log(1e-4)], [np.inf, np.inf, np.inf, np.log(10.0)]
-        fit = least_squares(lambda th: r + stribeck_torque(qd, unpack(th)), np.clip(start, lower, upper),
-                            bounds=(lower, upper))
+        with fixed_blas_threads():  # its last bits moved with the machine's cores
+            fit = least_squares(lambda th: r + stribeck_torque(qd, unpack(th)), np.clip(start, lower, upper),
+                                bounds=(lower, upper))
         return unpack(fit.x)
 
     def _expected(self, qd: np.ndarray) -> np.ndarray:

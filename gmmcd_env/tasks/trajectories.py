@@ -13,20 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import qr
 from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
 
 from gmmcd_env.core.constants import N_JOINTS
 from gmmcd_env.sim.arm import JOINT_LIMITS, MAX_VELOCITY
 from gmmcd_env.sim.workspace import margins
+from gmmcd_env.utils.blas import fixed_blas_threads
 
 EXCITATION_PERIOD = 20.0  # s
 EXCITATION_HARMONICS = 10  # highest harmonic 10 / 20 s = 0.5 Hz
-# OpenBLAS's threads split its sums differently for each thread count, and SLSQP's iterates move in the last bits
-# with them (7e-12 in the coefficients between 1 and 2 threads); the encoders and the controller then amplify that
-# into rollouts that differ by whole newton-metres. The optimisation therefore runs on a fixed count, the one every
-# stored reference and table was made with (the 2-core machine's default), whatever the machine's cores or
-# OMP_NUM_THREADS, so that a run is reproducible on any core count of the same CPU type.
-EXCITATION_BLAS_THREADS = 2
 LIMIT_MARGIN = math.radians(10.0)  # excitation keeps this far from the joint limits (pushes deflect the arm)
 EXCITATION_HOME = np.radians([20.0, 100.0, 0.0, 40.0])  # centre of the random initial guesses
 
@@ -58,13 +52,15 @@ class FourierTrajectory:
         return self.a.shape[1]
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Angles, velocities and accelerations (len(t) x n) at times ``t``."""
+        """Angles, velocities and accelerations (len(t) x n) at times ``t`` (on a fixed number of BLAS threads, so
+        the same on any machine: ``gmmcd_env.utils.blas``)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kw = 2 * math.pi / self.period * np.arange(1, self.harmonics + 1)
         s, c = np.sin(np.outer(t, kw)), np.cos(np.outer(t, kw))
-        q = self.q0 + s @ (self.a / kw).T - c @ (self.b / kw).T
-        qd = c @ self.a.T + s @ self.b.T
-        qdd = -s @ (self.a * kw).T + c @ (self.b * kw).T
+        with fixed_blas_threads():
+            q = self.q0 + s @ (self.a / kw).T - c @ (self.b / kw).T
+            qd = c @ self.a.T + s @ self.b.T
+            qdd = -s @ (self.a * kw).T + c @ (self.b * kw).T
         return q, qd, qdd
 
     def sample(self, dt: float, steps: int, start: int = 0) -> Reference:
@@ -176,9 +172,9 @@ def excitation_trajectory(seed: int = 0, harmonics: int = EXCITATION_HARMONICS, 
     """An excitation trajectory: random Fourier coefficients moved to the nearest point that satisfies
     the constraints (joint limits with a margin, 180 deg/s, the workspace, at rest with zero
     acceleration at t = 0), as in Section III-B: the constraints are optimised, not the excitation.
-    It is computed on ``EXCITATION_BLAS_THREADS`` BLAS threads on any machine.
+    It is computed on a fixed number of BLAS threads on any machine (``gmmcd_env.utils.blas``).
     """
-    with threadpool_limits(EXCITATION_BLAS_THREADS, user_api="blas"):
+    with fixed_blas_threads():
         return _optimised_excitation(seed, harmonics, period, samples)
 
 

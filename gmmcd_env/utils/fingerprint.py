@@ -25,7 +25,7 @@ PACKAGE = Path(__file__).resolve().parent.parent  # gmmcd_env/
 SIMULATION = ("__init__.py", "assets", "core", "sim", "control",
               "tasks/__init__.py", "tasks/trajectories.py", "tasks/pushes.py",
               "envs/__init__.py", "envs/registration.py", "envs/factory.py", "envs/monitor.py", "envs/arguments.py",
-              "envs/rendering.py", "data/__init__.py", "data/dataset.py")
+              "envs/rendering.py", "data/__init__.py", "data/dataset.py", "utils/__init__.py", "utils/blas.py")
 SOURCE_SUFFIXES = (".py", ".urdf")
 
 

@@ -11,6 +11,7 @@ from detectors import (
     TotalResidual,
 )
 from gmmcd_env.core.stribeck import NOMINAL_FRICTION, StribeckParams, stribeck_torque
+from gmmcd_env.data.dataset import collect
 
 
 def test_tr_normalises_per_joint():
@@ -91,3 +92,18 @@ def test_id_f_identifies_stribeck_parameters():
     assert found.viscous == pytest.approx(truth.viscous, rel=0.1)
     assert 0.5 * truth.stribeck_velocity <= found.stribeck_velocity <= 2 * truth.stribeck_velocity
     assert det.scale_[0] == pytest.approx(0.01, rel=0.2)
+
+
+
+def test_id_f_is_the_same_on_any_blas_thread_count():
+    """ID-f's least-squares fit is bit for bit the same whatever BLAS threads the caller runs on (on this 30 s
+    excitation run it moved with them in the tenth digit), so a table does not depend on the machine's cores."""
+    from threadpoolctl import threadpool_limits
+
+    data = collect(episodes=1, seed=1, trajectory="excitation", pushes=False, episode_seconds=30.0)
+    fits = []
+    for threads in (1, 3):
+        with threadpool_limits(threads, user_api="blas"):
+            fits.append(IdentifiedFriction().fit(data))
+    one, three = fits
+    assert one.friction_ == three.friction_ and one.scale_.tobytes() == three.scale_.tobytes()

@@ -69,17 +69,21 @@ def test_excitation_is_cached_and_seeded():
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_excitation_is_the_same_on_any_blas_thread_count(seed):
-    """The excitation is bit for bit the same whatever BLAS threads the caller runs on (SLSQP's iterates moved with
-    them in the last bits, which a rollout amplifies into newton-metres): a run reproduces on any core count."""
+    """The excitation and its 30 s reference are bit for bit the same whatever BLAS threads the caller runs on (both
+    moved with them in the last bits, which a rollout amplifies into newton-metres): a run reproduces on any number of
+    cores."""
     from threadpoolctl import threadpool_limits
 
-    trajectories = []
+    made = []
     for threads in (1, 3):
         with threadpool_limits(threads, user_api="blas"):
-            trajectories.append(excitation_trajectory.__wrapped__(seed))  # past the cache
-    one, three = trajectories
+            trajectory = excitation_trajectory.__wrapped__(seed)  # past the cache
+            made.append((trajectory, trajectory.sample(DT, int(30 / DT))))
+    (one, reference_one), (three, reference_three) = made
     assert one.q0.tobytes() == three.q0.tobytes()
     assert one.a.tobytes() == three.a.tobytes() and one.b.tobytes() == three.b.tobytes()
+    for name in ("q", "qd", "qdd"):
+        assert getattr(reference_one, name).tobytes() == getattr(reference_three, name).tobytes(), name
 
 def constant_speed_runs(qd, qdd, min_steps):
     """Number of runs of at least ``min_steps`` samples at a constant, non-zero speed."""
