@@ -38,9 +38,9 @@ def kernels() -> dict[str, CPUDispatcher]:
     return found
 
 
-def compile_kernels() -> dict[str, int]:
-    """Run every kernel through its callers, compiling it or loading it from the cache; return how many kernels were
-    compiled here (numba's cache missed them), how many loaded, and how many ran only inside other kernels."""
+def compile_kernels() -> dict[str, str]:
+    """Run every kernel through its callers, compiling it or loading it from the cache; return what happened to each
+    kernel, by name: "compiled" here (numba's cache missed it), "loaded", or run only "inside other kernels"."""
     from sklearn.exceptions import ConvergenceWarning
 
     from detectors import REGISTRY, load_detector
@@ -59,9 +59,5 @@ def compile_kernels() -> dict[str, int]:
         evaluation.model.reset()
         for info in infos:
             evaluation.model.update(None, info)
-    counts = {"compiled": 0, "loaded": 0, "inside other kernels": 0}
-    for kernel in kernels().values():
-        stats = kernel.stats
-        key = "compiled" if stats.cache_misses else "loaded" if stats.cache_hits else "inside other kernels"
-        counts[key] += 1
-    return counts
+    return {name: "compiled" if kernel.stats.cache_misses else "loaded" if kernel.stats.cache_hits
+            else "inside other kernels" for name, kernel in kernels().items()}

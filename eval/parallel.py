@@ -8,8 +8,9 @@ has not started, terminates the workers and re-raises at once, without waiting f
 ``backend="ray"`` runs the tasks as Ray tasks, at most ``jobs`` at a time; it starts a local Ray
 (``ray.init(num_cpus=jobs)``, its workers at normal priority) unless Ray is already initialised,
 e.g. connected to a cluster, whose workers must then see the same cache directory. Ray starts its
-workers with one BLAS thread, which changes nothing: the one computation that depended on the number of BLAS
-threads, the simulator's excitation trajectory, runs on a fixed number (``gmmcd_env.tasks.trajectories``).
+workers with one BLAS thread, which changes nothing: the computations whose last bits depended on the number of
+BLAS threads (the excitation's optimisation, the Fourier references, ID-f's fit) run on a fixed number
+(``gmmcd_env.utils.blas``).
 """
 
 from __future__ import annotations

@@ -13,8 +13,9 @@ def compile_command(args: argparse.Namespace) -> int:
     from eval.compiled_kernels import compile_kernels
 
     start = time.perf_counter()
-    counts = compile_kernels()
-    print(f"gmmcd compile: {sum(counts.values())} kernels: " + ", ".join(f"{n} {what}" for what, n in counts.items())
+    outcomes = list(compile_kernels().values())
+    print(f"gmmcd compile: {len(outcomes)} kernels: "
+          + ", ".join(f"{outcomes.count(what)} {what}" for what in ("compiled", "loaded", "inside other kernels"))
           + f" ({time.perf_counter() - start:.0f} s)")
     return 0
 

@@ -53,7 +53,7 @@ class FourierTrajectory:
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Angles, velocities and accelerations (len(t) x n) at times ``t`` (on a fixed number of BLAS threads, so
-        the same on any machine: ``gmmcd_env.utils.blas``)."""
+        the same on any number of cores: ``gmmcd_env.utils.blas``)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kw = 2 * math.pi / self.period * np.arange(1, self.harmonics + 1)
         s, c = np.sin(np.outer(t, kw)), np.cos(np.outer(t, kw))
@@ -172,7 +172,7 @@ def excitation_trajectory(seed: int = 0, harmonics: int = EXCITATION_HARMONICS, 
     """An excitation trajectory: random Fourier coefficients moved to the nearest point that satisfies
     the constraints (joint limits with a margin, 180 deg/s, the workspace, at rest with zero
     acceleration at t = 0), as in Section III-B: the constraints are optimised, not the excitation.
-    It is computed on a fixed number of BLAS threads on any machine (``gmmcd_env.utils.blas``).
+    It is computed on a fixed number of BLAS threads on any number of cores (``gmmcd_env.utils.blas``).
     """
     with fixed_blas_threads():
         return _optimised_excitation(seed, harmonics, period, samples)

@@ -94,7 +94,6 @@ def test_id_f_identifies_stribeck_parameters():
     assert det.scale_[0] == pytest.approx(0.01, rel=0.2)
 
 
-
 def test_id_f_is_the_same_on_any_blas_thread_count():
     """ID-f's least-squares fit is bit for bit the same whatever BLAS threads the caller runs on (on this 30 s
     excitation run it moved with them in the tenth digit), so a table does not depend on the machine's cores."""

@@ -1,6 +1,9 @@
 """``gmmcd compile`` (run by ``make setup``) leaves every numba kernel in numba's on-disk cache, compiled for the
 argument types the runs pass: a second process compiles nothing."""
 
+import inspect
+import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -8,6 +11,7 @@ from pathlib import Path
 from eval.compiled_kernels import kernels
 
 COMPILE = "from eval.cli.main import main; raise SystemExit(main(['compile']))"
+OUTCOMES = "import json; from eval.compiled_kernels import compile_kernels; print(json.dumps(compile_kernels()))"
 
 
 def test_every_kernel_is_found():
@@ -16,18 +20,29 @@ def test_every_kernel_is_found():
             "detectors.kernels.release_sample_score"} <= set(kernels())
 
 
+def called_inside_other_kernels(found: dict) -> set[str]:
+    """The kernels whose name is called in another kernel's source."""
+    return {name for name in found for other, kernel in found.items() if other != name
+            and re.search(rf"\b{name.split('.')[-1]}\(", inspect.getsource(kernel.py_func))}
+
+
 def test_compile_leaves_every_kernel_cached_and_a_second_process_compiles_nothing():
     """After ``gmmcd compile`` every kernel is indexed in numba's cache, the one the runs use (``make setup`` filled
     it; the first run here compiles only what an edit made stale): a fresh process running the same code then
-    loads every kernel it calls (numba's cache misses none)."""
-    first, second = (subprocess.run([sys.executable, "-c", COMPILE], capture_output=True, text=True, timeout=300)
-                     for _ in range(2))
-    for result in (first, second):
-        assert result.returncode == 0, result.stdout + result.stderr
+    loads every kernel it calls (numba's cache misses none), and every kernel it does not load runs inside another
+    one (a kernel the compile step never reaches would otherwise sit in the cache from earlier runs unnoticed)."""
+    first = subprocess.run([sys.executable, "-c", COMPILE], capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stdout + first.stderr
+    second = subprocess.run([sys.executable, "-c", OUTCOMES], capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stdout + second.stderr
+    outcomes = json.loads(second.stdout.splitlines()[-1])
     found = kernels()
+    assert sorted(outcomes) == sorted(found)
+    assert [name for name, what in outcomes.items() if what == "compiled"] == [], outcomes
+    nested = {name for name, what in outcomes.items() if what == "inside other kernels"}
+    assert nested <= called_inside_other_kernels(found), f"never reached: {sorted(nested - called_inside_other_kernels(found))}"
     directories = {Path(kernel._cache.cache_path) for kernel in found.values()}
     indexed = {path.name.split("-")[0] for directory in directories for path in directory.glob("*.nbi")}
     expected = {".".join(name.split(".")[-2:]) for name in found}  # "<module>.<function>-<line>...nbi"
     assert expected <= indexed, f"not compiled: {sorted(expected - indexed)}"
     assert f"{len(found)} kernels: " in first.stdout, first.stdout
-    assert " 0 compiled" in second.stdout, second.stdout

@@ -8,6 +8,7 @@ import pytest
 from gmmcd_env.core.constants import COLLISION_THRESHOLD
 from gmmcd_env.core.constants import CONTROL_DT as DT
 from gmmcd_env.core.signals import TARGETS
+from gmmcd_env.envs.monitor import REFERENCE_CHUNK
 from gmmcd_env.sim.arm import JOINT_LIMITS, MAX_VELOCITY
 from gmmcd_env.sim.dynamics import ArmDynamics
 from gmmcd_env.sim.workspace import margins
@@ -66,24 +67,37 @@ def test_excitation_is_cached_and_seeded():
     assert not np.allclose(excitation_trajectory(1).a, excitation_trajectory(2).a)
 
 
-
 @pytest.mark.parametrize("seed", [0, 3])
 def test_excitation_is_the_same_on_any_blas_thread_count(seed):
-    """The excitation and its 30 s reference are bit for bit the same whatever BLAS threads the caller runs on (both
-    moved with them in the last bits, which a rollout amplifies into newton-metres): a run reproduces on any number of
-    cores."""
+    """The excitation's coefficients are bit for bit the same whatever BLAS threads the caller runs on (1 thread
+    against 3 moved them in the last bits, which a rollout amplifies into newton-metres)."""
     from threadpoolctl import threadpool_limits
 
     made = []
     for threads in (1, 3):
         with threadpool_limits(threads, user_api="blas"):
-            trajectory = excitation_trajectory.__wrapped__(seed)  # past the cache
-            made.append((trajectory, trajectory.sample(DT, int(30 / DT))))
-    (one, reference_one), (three, reference_three) = made
+            made.append(excitation_trajectory.__wrapped__(seed))  # past the cache
+    one, three = made
     assert one.q0.tobytes() == three.q0.tobytes()
     assert one.a.tobytes() == three.a.tobytes() and one.b.tobytes() == three.b.tobytes()
-    for name in ("q", "qd", "qdd"):
-        assert getattr(reference_one, name).tobytes() == getattr(reference_three, name).tobytes(), name
+
+
+@pytest.mark.parametrize("rows", [15_001, REFERENCE_CHUNK])
+def test_a_reference_is_the_same_on_any_blas_thread_count(rows):
+    """A sampled excitation reference is bit for bit the same on 1, 2 or 3 BLAS threads: the env samples 15 001
+    rows for a 30 s episode and REFERENCE_CHUNK rows at a time for longer ones, where OpenBLAS's split of the
+    product among its threads changed some rows' last bits (from row 3750 and 10922)."""
+    from threadpoolctl import threadpool_limits
+
+    trajectory = excitation_trajectory(0)
+    references = []
+    for threads in (1, 2, 3):
+        with threadpool_limits(threads, user_api="blas"):
+            references.append(trajectory.sample(DT, rows))
+    for reference in references[1:]:
+        for name in ("q", "qd", "qdd"):
+            assert getattr(reference, name).tobytes() == getattr(references[0], name).tobytes(), name
+
 
 def constant_speed_runs(qd, qdd, min_steps):
     """Number of runs of at least ``min_steps`` samples at a constant, non-zero speed."""
