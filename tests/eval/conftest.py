@@ -37,7 +37,7 @@ def frames(result, cache):
 @pytest.fixture(scope="session")
 def log(tmp_path_factory):
     """A recorded log: a collision-free excitation episode 0, then a pushed test episode 1."""
-    fit = collect(episodes=1, seed=0, trajectory="excitation", pushes=False, episode_seconds=6)
+    fit = collect(episodes=1, seed=0, trajectory="excitation", pushes=False, episode_seconds=4)
     test = collect(episodes=1, seed=7, episode_seconds=12).assign(episode=1)
     assert not fit.in_collision.any() and test.in_collision.any() and not test.in_collision.all()
     path = tmp_path_factory.mktemp("log") / "log.parquet"

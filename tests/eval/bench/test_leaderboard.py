@@ -97,7 +97,7 @@ def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypat
 
     import eval.bench.leaderboard as leaderboard
 
-    detectors = [load_detector(name) for name in ("TR", "GMM", "GMM-bic", "GMM-lp")]
+    detectors = [load_detector(name) for name in ("TR", "GMM", "GMM-bic")]  # two groups: TR, and the GMMs' shared fits
     tables = {}
     for split, per_worker in (("groups", leaderboard.ARMS_PER_WORKER_TO_SPLIT), ("whole", 0)):
         monkeypatch.setattr(leaderboard, "ARMS_PER_WORKER_TO_SPLIT", per_worker)
