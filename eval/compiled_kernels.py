@@ -23,6 +23,7 @@ from numba.core.registry import CPUDispatcher
 
 COMPILED_PACKAGES = ("gmmcd_env", "detectors")
 ONLINE_STEPS = 5
+OUTCOMES = ("compiled", "loaded", "inside other kernels")  # what compile_kernels reports of each kernel
 
 
 def kernels() -> dict[str, CPUDispatcher]:
@@ -59,5 +60,6 @@ def compile_kernels() -> dict[str, str]:
         evaluation.model.reset()
         for info in infos:
             evaluation.model.update(None, info)
-    return {name: "compiled" if kernel.stats.cache_misses else "loaded" if kernel.stats.cache_hits
-            else "inside other kernels" for name, kernel in kernels().items()}
+    compiled, loaded, inside = OUTCOMES
+    return {name: compiled if kernel.stats.cache_misses else loaded if kernel.stats.cache_hits else inside
+            for name, kernel in kernels().items()}

@@ -10,12 +10,12 @@ from eval.cli.common import HelpFormatter
 
 def compile_command(args: argparse.Namespace) -> int:
     """Run every kernel through its callers, compiling what numba's cache does not hold yet."""
-    from eval.compiled_kernels import compile_kernels
+    from eval.compiled_kernels import OUTCOMES, compile_kernels
 
     start = time.perf_counter()
     outcomes = list(compile_kernels().values())
     print(f"gmmcd compile: {len(outcomes)} kernels: "
-          + ", ".join(f"{outcomes.count(what)} {what}" for what in ("compiled", "loaded", "inside other kernels"))
+          + ", ".join(f"{outcomes.count(what)} {what}" for what in OUTCOMES)
           + f" ({time.perf_counter() - start:.0f} s)")
     return 0
 

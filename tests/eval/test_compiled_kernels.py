@@ -40,7 +40,8 @@ def test_compile_leaves_every_kernel_cached_and_a_second_process_compiles_nothin
     assert sorted(outcomes) == sorted(found)
     assert [name for name, what in outcomes.items() if what == "compiled"] == [], outcomes
     nested = {name for name, what in outcomes.items() if what == "inside other kernels"}
-    assert nested <= called_inside_other_kernels(found), f"never reached: {sorted(nested - called_inside_other_kernels(found))}"
+    called = called_inside_other_kernels(found)
+    assert nested <= called, f"never reached: {sorted(nested - called)}"
     directories = {Path(kernel._cache.cache_path) for kernel in found.values()}
     indexed = {path.name.split("-")[0] for directory in directories for path in directory.glob("*.nbi")}
     expected = {".".join(name.split(".")[-2:]) for name in found}  # "<module>.<function>-<line>...nbi"

@@ -2,7 +2,6 @@
 
 import contextlib
 
-import numpy as np
 import pytest
 import threadpoolctl
 
@@ -27,7 +26,6 @@ def test_the_limit_holds_numpys_and_scipys_blas(fresh_controller):
         with blas.fixed_blas_threads():
             inside = {info["filepath"]: info["num_threads"] for info in threadpoolctl.threadpool_info()
                       if info["user_api"] == "blas"}
-            np.ones((4, 4)) @ np.ones((4, 4))
         after = {info["num_threads"] for info in threadpoolctl.threadpool_info() if info["user_api"] == "blas"}
     assert set(inside) == loaded and set(inside.values()) == {blas.FIXED_BLAS_THREADS}
     assert after == {1}
