@@ -1,6 +1,6 @@
 """Where the best rows' false positives lie, and whether undoing the observer's lag removes them.
 
-    python benchmarks/fp_after_push.py [--arms 900-905] [--jobs 0]
+    python benchmarks/fp_after_push.py [--arms 900-905] [--jobs 0] [--since]
 
 At 90 % TP the ``-lp`` rows' false-positive time could be spread over free motion or sit just after the pushes,
 where the residual still decays: the momentum observer follows the disturbance with a first-order lag of
@@ -16,6 +16,10 @@ tau_hat_k = r_{k-1} + (r_k - r_{k-1}) / (K_O dt_k). The ``-lead`` probes are TR-
 place of r, the lead at the observer's K_O (the full inverse) and at 2 K_O (half of it), before the low-pass.
 They are probes on tuning arms only, not registered rows. GMM-lp-release (``detectors.release``) and GMM-lp-decay
 (``detectors.free_decay``), the rows built on what this script found, are measured beside them.
+
+With ``--since`` it runs GMM-lp, GMM-lp-release and GMM-lp-decay only and splits their false-positive time finer, by
+the time since the push's label ended (``SINCE``, in ms): a test that must see the residual decay after a release
+cannot end the alarm in the first samples after it.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from gmmcd_env.control.observer import DEFAULT_GAIN
 from gmmcd_env.core.durations import sample_durations
 
 AFTER, LATE_AFTER, BEFORE = 0.1, 0.3, 0.1  # s: the windows around a push the false-positive time is split into
+SINCE = (0.0, 0.002, 0.006, 0.01, 0.02, 0.04, 0.1, 0.3, np.inf)  # s: --since's finer split, after a push
 
 
 def disturbance_estimate(r: np.ndarray, step: np.ndarray, gain: float) -> np.ndarray:
@@ -78,14 +83,23 @@ def time_to_pushes(t: np.ndarray, episode: np.ndarray, truth: np.ndarray) -> tup
     return since, until
 
 
+def since_shares(false: np.ndarray, weight: np.ndarray, since: np.ndarray, free: float) -> dict[str, float]:
+    """The false-positive time's share of the collision-free time (%) in each of ``SINCE``'s bins after a push."""
+    return {f"{a * 1e3:g}-{b * 1e3:g} ms %": 100 * weight[false & (since >= a) & (since < b)].sum() / free
+            for a, b in zip(SINCE[:-1], SINCE[1:])}
+
+
 def main() -> None:
     parser = tuning_parser(__doc__.splitlines()[0])
+    parser.add_argument("--since", action="store_true", help="the registered rows only, split by time since a push")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     detectors = {"TR-lp": LowPassedTR(), "GMM-lp": LowPassedGMM(), "GMM-lp-release": FastRelease(),
                  "GMM-lp-decay": FreeDecayRelease(),
                  "TR-lead (K_O)": Lead(TotalResidual()), "TR-lead (2 K_O)": Lead(TotalResidual(), gain=2 * DEFAULT_GAIN),
                  "GMM-lead (K_O)": Lead(GMMDetector()), "GMM-lead (2 K_O)": Lead(GMMDetector(), gain=2 * DEFAULT_GAIN)}
+    if args.since:
+        detectors = {name: detectors[name] for name in ("GMM-lp", "GMM-lp-release", "GMM-lp-decay")}
     rows = []
     for arm, fit, test in arm_frames(spec.arms(), rollout_cache(), args.jobs):
         for name, detector in detectors.items():
@@ -101,12 +115,15 @@ def main() -> None:
             free = weight[~truth].sum()
             still_pushed = test["f_ext"].to_numpy() > 0.0  # a push below the label's 1.5 N, still acting
             last_kind = test["push_kind"].astype(str).replace("", np.nan).ffill().to_numpy()  # the latest push's
-            share = {f"{label} %": 100 * weight[false & where].sum() / free for label, where in (
-                ("after <0.1 s", since < AFTER), ("of which force > 0", (since < AFTER) & still_pushed),
-                ("of which force gone, after a hard push", (since < AFTER) & ~still_pushed & (last_kind == "hard")),
-                ("after 0.1-0.3 s", (since >= AFTER) & (since < LATE_AFTER)),
-                ("before <0.1 s", (until < BEFORE) & (since >= LATE_AFTER)),
-                ("elsewhere", (since >= LATE_AFTER) & (until >= BEFORE)))}
+            if args.since:
+                share = since_shares(false, weight, since, free)
+            else:
+                share = {f"{label} %": 100 * weight[false & where].sum() / free for label, where in (
+                    ("after <0.1 s", since < AFTER), ("of which force > 0", (since < AFTER) & still_pushed),
+                    ("of which force gone, after a hard push", (since < AFTER) & ~still_pushed & (last_kind == "hard")),
+                    ("after 0.1-0.3 s", (since >= AFTER) & (since < LATE_AFTER)),
+                    ("before <0.1 s", (until < BEFORE) & (since >= LATE_AFTER)),
+                    ("elsewhere", (since >= LATE_AFTER) & (until >= BEFORE)))}
             rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
                          **share, "median delay ms": evaluation.summary["median_delay_ms"]})
         print(f"arm {arm.arm_seed} done", flush=True)

@@ -1,6 +1,6 @@
 """How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
 
-    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay | --step]
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay | --step | --zero | --short]
 
 ``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
 alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
@@ -25,6 +25,11 @@ With ``--step`` it runs GMM-lp-release and GMM-lp-decay beside the candidates fo
 the observer's response to a step of the disturbance, b + c exp(-K_O (t - t_0)), the filter restarted at b, the
 disturbance now): levels 4, 8, 16 and 32 over the 10, 20 and 40 ms windows; level 8 over 20 and 40 ms, and over 10,
 20, 40 and 80 ms. The registered GMM-lp-step is chosen by the same rule.
+
+With ``--zero`` it runs GMM-lp-release and GMM-lp-decay beside the same free-decay test restarting the filter at zero,
+the disturbance a free decay implies (``target="zero"``), at levels 4, 8, 16, 32 and 64. With ``--short`` it runs them
+beside the test with a first window of 6 or 4 ms before the 10, 20 and 40 ms ones, restarting at the present value
+(levels 4, 8 and 16 with 6 ms; 8 with 4 ms) or at zero (8, 16 and 32 with 6 ms; 16 with 4 ms).
 """
 
 from __future__ import annotations
@@ -87,6 +92,27 @@ def step_candidates() -> dict[str, Detector]:
     return out
 
 
+def zero_candidates() -> dict[str, Detector]:
+    """GMM-lp-release, GMM-lp-decay and the candidates for GMM-lp-zero, by name."""
+    out: dict[str, Detector] = {"GMM-lp-release": FastRelease(), "GMM-lp-decay": FreeDecayRelease()}
+    for level in (*LEVELS, 64.0):
+        out[f"GMM-lp 50 / zeroed 15 ms, level {level:g}"] = FreeDecayRelease(
+            fast=FreeDecayLowPassedGMM(level=level, target="zero"))
+    return out
+
+
+def short_window_candidates() -> dict[str, Detector]:
+    """GMM-lp-release, GMM-lp-decay and the free-decay test with a shorter first window, restarting at the present
+    value or at zero, by name."""
+    out: dict[str, Detector] = {"GMM-lp-release": FastRelease(), "GMM-lp-decay": FreeDecayRelease()}
+    for first, target, levels in ((0.006, "present", (4.0, 8.0, 16.0)), (0.006, "zero", (8.0, 16.0, 32.0)),
+                                  (0.004, "present", (8.0,)), (0.004, "zero", (16.0,))):
+        for level in levels:
+            out[f"GMM-lp 50 / {target} 15 ms, windows {first * 1e3:g}/10/20/40 ms, level {level:g}"] = FreeDecayRelease(
+                fast=FreeDecayLowPassedGMM(level=level, windows=(first, 0.01, 0.02, 0.04), target=target))
+    return out
+
+
 def candidates(lead: bool = False) -> dict[str, Detector]:
     """GMM-lp and the release detectors the module docstring lists, by name (``lead``: with the lead probes)."""
     out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
@@ -109,11 +135,12 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
 
 
 def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False,
-             step: bool = False) -> list[dict]:
+             step: bool = False, zero: bool = False, short: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
     rows = []
-    chosen = step_candidates() if step else decay_candidates() if decay else candidates(lead)
+    chosen = (short_window_candidates() if short else zero_candidates() if zero else step_candidates() if step
+              else decay_candidates() if decay else candidates(lead))
     for name, detector in chosen.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -130,11 +157,15 @@ def main() -> None:
     kind.add_argument("--lead", action="store_true", help="also the release by the observer's inverse (probes)")
     kind.add_argument("--decay", action="store_true", help="instead, the candidates for GMM-lp-decay")
     kind.add_argument("--step", action="store_true", help="instead, the candidates for GMM-lp-step")
+    kind.add_argument("--zero", action="store_true", help="instead, the candidates for GMM-lp-zero")
+    kind.add_argument("--short", action="store_true", help="instead, the free-decay test with a shorter first window")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     arms = spec.arms()
     paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
-    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay, args.step) for arm in arms], args.jobs)
+    per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay, args.step, args.zero,
+                                          args.short)
+                                         for arm in arms], args.jobs)
     print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
                     f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
 

@@ -25,6 +25,11 @@ tuning arms 900-915 (``benchmarks/release_probe.py --decay``; the choice and its
 b + c exp(-K_O (t - t_0)) (two parameters against the constant's one), and restarts the filter at b, the disturbance
 now, rather than at the residual. On the tuning arms it did worse than the registered row at every level tried
 (``benchmarks/release_probe.py --step``; the README has the numbers): it is kept as that probe's candidate.
+
+``target="zero"`` keeps the free-decay test and restarts the filter at zero, the disturbance that a free decay implies,
+rather than at the residual, which still carries the observer's lag. On the tuning arms it did no better than the
+registered row, tied on arms 900-915 and behind on 916-947 (``benchmarks/release_probe.py --zero``; the README has
+the numbers): it is kept as that probe's candidate.
 """
 
 from __future__ import annotations
@@ -42,7 +47,8 @@ from gmmcd_env.core.validation import check_number
 OBSERVER_GAIN = 50.0  # 1/s: K_O of the env's momentum observer (DESIGN.md; gmmcd_env.control.observer.DEFAULT_GAIN)
 WINDOWS = (0.01, 0.02, 0.04)  # s: the trailing windows the free decay is tested over
 LEVEL = 4.0  # the log-likelihood ratio that counts as free decay (chosen on the tuning arms: see the module docstring)
-TARGETS = ("present", "level")  # where the filter restarts: the decay fit's present value, or the level it runs to
+TARGETS = ("present", "level", "zero")  # where the filter restarts: the decay fit's present value, the level it runs
+# to, or zero (the disturbance a free decay implies); the compiled kernels take the index
 
 
 class RecentSamples:
@@ -70,7 +76,7 @@ class RecentSamples:
 class FreeDecayLowPassedGMM(LowPassedGMM):
     """The GMM on velocities low-passed at ``time_constant`` and on residuals low-passed with the free-decay restart
     (the module docstring); ``observer_gain`` is the env's K_O; ``target`` where the filter restarts, "present" (the
-    decay fit's present value) or "level" (the level a step response runs to)."""
+    decay fit's present value), "level" (the level a step response runs to) or "zero"."""
 
     def __init__(self, detector: Detector | None = None, time_constant: float = FAST_TIME_CONSTANT,
                  level: float = LEVEL, windows: tuple[float, ...] = WINDOWS, observer_gain: float = OBSERVER_GAIN,
@@ -123,9 +129,11 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         step = sample_steps(data, type(self).__name__, "sample times set the filter")
         coefficient = np.where(step == 0.0, -1.0, np.exp(-step / self.time_constant))
         variance = np.array([self.variance_[j] for j in joints])
-        out[columns] = free_decay_low_pass(data[columns].to_numpy(dtype=float), data["t"].to_numpy(dtype=float),
+        # C order whatever the frame's (one joint gives C, several F), so that one compiled signature serves all
+        out[columns] = free_decay_low_pass(np.ascontiguousarray(data[columns].to_numpy(dtype=float)),
+                                           data["t"].to_numpy(dtype=float),
                                            coefficient, float(self.observer_gain), self._windows, variance,
-                                           float(self.level), self.target == "level")
+                                           float(self.level), TARGETS.index(self.target))
         return out
 
     def recent_samples(self) -> RecentSamples:
@@ -144,7 +152,7 @@ class FreeDecayLowPassedGMM(LowPassedGMM):
         out = np.empty(len(r))
         free_decay_step(recent.r[: recent.count], recent.t[: recent.count], previous, coefficient,
                         float(self.observer_gain), self._windows, self._variance, float(self.level),
-                        self.target == "level", out)
+                        TARGETS.index(self.target), out)
         return out
 
     def reset(self) -> None:

@@ -165,14 +165,16 @@ def release_sample_score(qd, r, slow, fast, a_slow, a_fast, slow_packed, fast_pa
 
 
 @njit(cache=True)
-def free_decay_step(r, t, previous, b, gain, windows, variance, level, to_level, out):  # pragma: no cover - compiled
+def free_decay_step(r, t, previous, b, gain, windows, variance, level, target, out):  # pragma: no cover - compiled
     """One sample of ``detectors.free_decay``'s residual filter, every joint: ``r`` (m x joints) and ``t`` (m) the
     episode's samples up to the present (the last row), ``previous`` the filter's value at the sample before, ``b``
     its low-pass coefficient for this step. The low-passed value goes into ``out``, unless over one of the trailing
     ``windows`` (s) the observer's free decay c exp(-gain (t - t_start)) fits the samples better than a constant by
     a log-likelihood ratio above ``level`` (white noise of ``variance`` per joint): then the decay fit's present
-    value, if that is nearer zero. With ``to_level`` the decay runs to a fitted level instead of zero, b + c exp(...)
-    (the observer's response to a step of the disturbance to b), and the filter restarts at b, the disturbance now."""
+    value, if that is nearer zero (``target`` 0). With ``target`` 1 the decay runs to a fitted level instead of zero,
+    b + c exp(...) (the observer's response to a step of the disturbance to b), and the filter restarts at b, the
+    disturbance now. With ``target`` 2 the test is the first one and the filter restarts at zero, the disturbance that
+    the free decay implies."""
     m, joints = r.shape
     last = t[m - 1]
     best, present = np.full(joints, -np.inf), np.zeros(joints)
@@ -190,6 +192,7 @@ def free_decay_step(r, t, previous, b, gain, windows, variance, level, to_level,
             weight_sum += weights[i]
             norm += weights[i] * weights[i]
         spread = norm - weight_sum * weight_sum / count  # the decay's own variation about its mean, times count
+        to_level = target == 1
         if to_level and not spread > 0.0:
             continue
         for j in range(joints):
@@ -199,19 +202,19 @@ def free_decay_step(r, t, previous, b, gain, windows, variance, level, to_level,
                 along += r[i, j] * weights[i]
             if to_level:  # least squares of b + c w against the constant: the RSS falls by c^2 times the spread
                 c = (along - weight_sum * total / count) / spread
-                ratio, target = c * c * spread / (2.0 * variance[j]), (total - c * weight_sum) / count
+                ratio, restart = c * c * spread / (2.0 * variance[j]), (total - c * weight_sum) / count
             else:  # c w against the constant
                 ratio = (along * along / norm - total * total / count) / (2.0 * variance[j])
-                target = along / norm * weights[m - 1]
+                restart = along / norm * weights[m - 1] if target == 0 else 0.0
             if ratio > best[j]:
-                best[j], present[j] = ratio, target
+                best[j], present[j] = ratio, restart
     for j in range(joints):
         value = b * previous[j] + (1.0 - b) * r[m - 1, j]
         out[j] = present[j] if best[j] > level and abs(present[j]) < abs(value) else value
 
 
 @njit(cache=True)
-def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level, to_level):  # pragma: no cover - compiled
+def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level, target):  # pragma: no cover - compiled
     """``free_decay_step`` over whole episodes (rows in order; ``coefficient`` per row, -1 at an episode's first
     row, where the filter starts at the sample)."""
     n, joints = r.shape
@@ -223,5 +226,5 @@ def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level, to_le
             y[k] = r[k]
             continue
         free_decay_step(r[begin : k + 1], t[begin : k + 1], y[k - 1], coefficient[k], gain, windows, variance, level,
-                        to_level, y[k])
+                        target, y[k])
     return y

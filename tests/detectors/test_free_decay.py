@@ -83,9 +83,27 @@ def test_the_level_target_restarts_at_the_disturbance_after_a_step():
     assert (r[inside] > 0.3 + 0.1).all() and np.abs(present[inside] - 0.3).max() > 0.05
 
 
-def test_a_held_contact_is_not_restarted(part):
+def test_the_zero_target_ends_the_disturbance_at_the_first_full_window():
+    """With ``target="zero"`` the test is the free decay's, and a pass restarts the filter at zero, the disturbance the
+    decay implies: without noise, from the first 10 ms window inside the decay the filter is 0 while the residual is
+    still above 0.45 Nm of its 1 Nm, and the present-value restart is still at the residual; before that window the two
+    are the plain low-pass."""
+    data = observed_contact(1.0)
+    zeroed, plain = filtered(FreeDecayLowPassedGMM(target="zero").fit(FIT), data)
+    present, _ = filtered(FreeDecayLowPassedGMM().fit(FIT), data)
+    since = data["t"].to_numpy() - (START + DURATION)
+    r = data["r1"].to_numpy()
+    inside = (since > 0.01 - 1e-9) & (since < 0.014)
+    assert (zeroed[inside] == 0.0).all() and (r[inside] > 0.45).all() and (present[inside] > 0.45).all()
+    before = since < 0.01 - 1e-9
+    np.testing.assert_allclose(zeroed[before], plain[before], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("target", ["present", "zero"])
+def test_a_held_contact_is_not_restarted(target):
     """A contact that holds fits the constant, not the decay: over the hold the filter is the plain low-pass, also
-    with noise (0.05 Nm against a 1 Nm contact)."""
+    with noise (0.05 Nm against a 1 Nm contact), wherever the filter restarts."""
+    part = FreeDecayLowPassedGMM(target=target).fit(FIT)
     for noise in (0.0, 0.05):
         data = observed_contact(1.0, noise=noise)
         restarted, plain = filtered(part, data)
@@ -141,7 +159,7 @@ def test_a_nan_sample_makes_the_update_nan_until_reset():
 
 @pytest.mark.parametrize(("parameters", "match"), [
     ({"windows": ()}, "windows"), ({"windows": (0.01, -0.02)}, "windows"), ({"observer_gain": 0.0}, "observer_gain"),
-    ({"level": float("nan")}, "level"), ({"target": "zero"}, "target")])
+    ({"level": float("nan")}, "level"), ({"target": "nowhere"}, "target")])
 def test_bad_parameters_are_refused(parameters, match):
     with pytest.raises(ValueError, match=match):
         FreeDecayLowPassedGMM(**parameters).fit(FIT)
