@@ -77,7 +77,9 @@ class GMRCusum(GMRDetector):
     def _cusum(self, x: dict[str, np.ndarray], steps: np.ndarray) -> np.ndarray:
         from detectors.kernels import cusum  # numba, loaded on first use
 
-        return cusum(self._deviation(x["qd"], x["r"]), steps, float(self.reference))
+        # one array layout for every caller, so that one compiled signature serves all (the kernel's arithmetic is
+        # the same in any layout): a frame of one joint gives C order, one of several F order
+        return cusum(np.ascontiguousarray(self._deviation(x["qd"], x["r"])), steps, float(self.reference))
 
     def reset(self) -> None:
         self._up = self._down = None

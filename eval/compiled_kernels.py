@@ -7,7 +7,8 @@ writable). A fresh clone would pay that inside its first benchmark, once per poo
 ``gmmcd compile`` instead, as a package with C extensions builds them when it is installed. The kernels are reached
 through the code that runs them: a leaderboard of every registered detector on a short benchmark (its rollouts
 written and read back as the real ones are), then each fitted detector updated online, so that each kernel is
-compiled for the argument types the real runs pass.
+compiled for the argument types the real runs pass. An option that those runs leave out, the observer's
+internal-torque model, is then run once on its own.
 """
 
 from __future__ import annotations
@@ -60,6 +61,19 @@ def compile_kernels() -> dict[str, str]:
         evaluation.model.reset()
         for info in infos:
             evaluation.model.update(None, info)
+    _run_observer_with_internal_torque()
     compiled, loaded, inside = OUTCOMES
     return {name: compiled if kernel.stats.cache_misses else loaded if kernel.stats.cache_hits else inside
             for name, kernel in kernels().items()}
+
+
+def _run_observer_with_internal_torque() -> None:
+    """One update of an observer that models part of the internal torque: the env's runs never pass that option."""
+    import numpy as np
+
+    from gmmcd_env.control.observer import MomentumObserver
+    from gmmcd_env.core.constants import CONTROL_DT, N_JOINTS
+
+    zeros = np.zeros(N_JOINTS)
+    observer = MomentumObserver(N_JOINTS, CONTROL_DT, internal_torque=lambda q, qd: -0.1 * qd)
+    observer.update(zeros, np.eye(N_JOINTS), np.zeros((N_JOINTS, N_JOINTS)), zeros, zeros, zeros)

@@ -143,7 +143,9 @@ def _algorithm(name: str):
     return {"ppo": stable_baselines3.PPO, "sac": stable_baselines3.SAC}[name]
 
 
-def _build_model(config: TrainingConfig, env, tensorboard: str | None):
+def _build_model(config: TrainingConfig, env):
+    from stable_baselines3.common.logger import Logger
+
     net = list(config.net)
     if config.algo == "ppo":
         # A short run (a smoke test, --quick) collects no more than it trains on: PPO's rollout shrinks to it.
@@ -151,8 +153,10 @@ def _build_model(config: TrainingConfig, env, tensorboard: str | None):
                   "policy_kwargs": {"net_arch": net, "log_std_init": PPO_LOG_STD_INIT}}
     else:
         kwargs = {"buffer_size": min(config.timesteps, 1_000_000), "policy_kwargs": {"net_arch": net}}
-    model = _algorithm(config.algo)("MlpPolicy", env, seed=config.seed, verbose=0, tensorboard_log=tensorboard,
-                                    device="cpu", **kwargs)
+    model = _algorithm(config.algo)("MlpPolicy", env, seed=config.seed, verbose=0, device="cpu", **kwargs)
+    # learn() would otherwise configure its own logger, which leaves an empty SB3-<time> directory in the system's
+    # temporary folder at every run; the learning curve is written by this module instead
+    model.set_logger(Logger(folder=None, output_formats=[]))
     if config.residual:  # the correction starts at zero: the untrained agent is its base
         import torch
 
@@ -203,7 +207,7 @@ def train(config: TrainingConfig, out: str | Path, progress: bool = True) -> Pat
     _, base_callback, monitor, dummy, normalize = _sb3()
     env = normalize(dummy([lambda: monitor(TrainingEpisodes(config.make_env(), config.first_training_seed))]),
                     norm_obs=True, norm_reward=True, clip_obs=CLIP_OBSERVATION)
-    model = _build_model(config, env, None)
+    model = _build_model(config, env)
     curve_env = gym.make(config.env_id, reaction=config.scenario, **config.env)
     reference = config.residual or "stop"
     reference_point = _curve_point(curve_env, _baselines()[reference](curve_env), config.curve_seeds)

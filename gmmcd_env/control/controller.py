@@ -58,7 +58,9 @@ class ComputedTorqueController:
     def prepare(self, q_ref: np.ndarray, qd_ref: np.ndarray, qdd_ref: np.ndarray, start: int = 0) -> None:
         """Take a stretch of reference (steps x n arrays) to track: its row 0 is reference sample ``start``,
         so that a long reference can be handed over a stretch at a time."""
-        self._kp, self._kd = self.gains.kp, self.gains.kd
+        # one gain per joint, also where one value serves all: the compiled law then has one signature
+        joints = np.shape(q_ref)[1:]
+        self._kp, self._kd = (np.array(np.broadcast_to(gain, joints), dtype=float) for gain in (self.gains.kp, self.gains.kd))
         self._feedforward = qdd_ref + self._kd * qd_ref + self._kp * q_ref
         self._start = int(start)
 

@@ -1,6 +1,7 @@
 """eval.reaction.training: short training runs, their learning curves, and saved agents acting on the raw env."""
 
 import json
+import tempfile
 
 import numpy as np
 import pandas as pd
@@ -16,12 +17,18 @@ from tests.support.react import make_react
 RESIDUAL_TOLERANCE = 0.16
 
 
-def test_whole_action_training_smoke_and_saved_agent_acts(tmp_path):
+def test_whole_action_training_smoke_and_saved_agent_acts(tmp_path, monkeypatch):
+    """A short run saves an agent that acts, and leaves no SB3-<time> directory in the temporary folder, as
+    stable-baselines3's default logger does at every run."""
     pytest.importorskip("stable_baselines3")
     from eval.reaction.training import Agent, TrainingConfig, train
 
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temporary))
     config = TrainingConfig("ppo", 128, 0, "clamp", env={"trigger": "truth"}, curve_seeds=(5000,), curve_every=64)
     path = train(config, tmp_path / "agent", progress=False)
+    assert not list(temporary.glob("SB3-*"))
     assert path.exists() and (tmp_path / "agent" / "config.json").exists()
     curve = pd.read_csv(tmp_path / "agent" / "learning_curve.csv")
     assert list(curve["steps"]) == [0, 64, 128]
