@@ -52,7 +52,9 @@ def figure_key(task: partial) -> str:
 
     data = pickle.dumps((task.func.__module__, task.func.__qualname__, [named(a) for a in task.args],
                          sorted((k, named(v)) for k, v in task.keywords.items())), protocol=pickle.HIGHEST_PROTOCOL)
-    return hashlib.sha256(drawing_digest() + data).hexdigest()[:24]
+    digest = hashlib.sha256(drawing_digest())
+    digest.update(data)  # the same hash as of the two joined, without copying the task's pickle (ROCs of every arm)
+    return digest.hexdigest()[:24]
 
 
 def _draw(task: partial) -> None:

@@ -38,9 +38,10 @@ def read_checksummed_pickle(path: str | Path) -> object:
     """What ``write_checksummed_pickle`` wrote into ``path``; ValueError if the checksum differs (a damaged,
     truncated or foreign file). Unpickle only files this process's user wrote: pickle runs code."""
     data = Path(path).read_bytes()
-    if len(data) < 32 or hashlib.sha256(data[32:]).digest() != data[:32]:
+    body = memoryview(data)[32:]  # not a copy: the evaluations a cached leaderboard reads are about 0.6 GB
+    if len(data) < 32 or hashlib.sha256(body).digest() != data[:32]:
         raise ValueError("checksum differs")
-    return pickle.loads(data[32:])
+    return pickle.loads(body)
 
 
 def file_sha256(path: str | Path) -> str:
