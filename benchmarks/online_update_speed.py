@@ -3,10 +3,10 @@
     python benchmarks/online_update_speed.py [--rounds 7] [--steps 5000]
 
 The requirement for a detector in the 500 Hz loop: at most 50 us per step for 4 joints. Every detector is fitted
-on a 20 s collision-free excitation episode and updated on the infos of a 20 s test episode with pushes (seed 3),
-built beforehand as the env hands them over. The machine is shared, so each round updates every detector once,
-in alternating order; the table shows the median over rounds and the best round (us per step, mean over the
-episode's steps).
+on a 20 s collision-free excitation episode (the supervised track's on a 20 s labelled episode with pushes, seed 1)
+and updated on the infos of a 20 s test episode with pushes (seed 3), built beforehand as the env hands them over.
+The machine is shared, so each round updates every detector once, in alternating order; the table shows the median
+over rounds and the best round (us per step, mean over the episode's steps).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import time
 import warnings
 
 import gmmcd_env
-from detectors import REGISTRY
+from detectors import REGISTRY, SUPERVISED_REGISTRY
 from gmmcd_env.data.infos import infos_of
 
 LIMIT_US = 50.0
@@ -29,11 +29,13 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000)
     args = parser.parse_args()
     fit = gmmcd_env.collect(episodes=1, seed=0, trajectory="excitation", pushes=False, episode_seconds=20.0)
+    labelled = gmmcd_env.collect(episodes=1, seed=1, episode_seconds=20.0)
     test = gmmcd_env.collect(episodes=1, seed=3, episode_seconds=20.0)
     infos = infos_of(test)[: args.steps]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         detectors = {name: cls().fit(fit) for name, cls in REGISTRY.items()}
+        detectors.update({name: cls().fit(labelled) for name, cls in SUPERVISED_REGISTRY.items()})
     for detector in detectors.values():  # compile and warm up
         detector.reset()
         for info in infos[:50]:

@@ -17,6 +17,7 @@ from detectors.gmr import GMRDetector
 from detectors.release import FastRelease
 from detectors.residual import IdentifiedFriction, NominalFriction, TotalResidual
 from detectors.smoothed import LowPassed, LowPassedAdaptiveGMM, LowPassedGMM, LowPassedIDf, LowPassedTR
+from detectors.supervised import BoostedClassifier
 
 REGISTRY: dict[str, type[Detector]] = {
     "TR": TotalResidual,
@@ -35,15 +36,22 @@ REGISTRY: dict[str, type[Detector]] = {
     "GMM-lp-decay": FreeDecayRelease,
 }
 
+# The "supervised" track: detectors that learn from labelled pushed runs, which a benchmark gives only where it says
+# so (``labelled_episodes``); REGISTRY's detectors learn from collision-free data alone.
+SUPERVISED_REGISTRY: dict[str, type[Detector]] = {
+    "GB-sup": BoostedClassifier,
+}
+
 TRACKS = ("paper", "unsupervised", "supervised")
 
 
 def load_detector(spec: str) -> tuple[str, Detector]:
-    """(name, default instance) for a registry name or a ``package.module:ClassName`` path."""
-    if spec in REGISTRY:
-        return spec, REGISTRY[spec]()
+    """(name, default instance) for a name of REGISTRY or SUPERVISED_REGISTRY, or a ``package.module:ClassName``
+    path."""
+    if spec in REGISTRY or spec in SUPERVISED_REGISTRY:
+        return spec, {**REGISTRY, **SUPERVISED_REGISTRY}[spec]()
     if ":" not in spec:
-        raise ValueError(f"detector: {spec!r} is neither a registered name ({sorted(REGISTRY)}) "
+        raise ValueError(f"detector: {spec!r} is neither a registered name ({sorted({**REGISTRY, **SUPERVISED_REGISTRY})}) "
                          "nor a 'package.module:ClassName' path")
     module_name, _, class_name = spec.partition(":")
     try:
@@ -59,7 +67,8 @@ def load_detector(spec: str) -> tuple[str, Detector]:
     return class_name, cls()
 
 
-__all__ = ["GMMCV", "REGISTRY", "TRACKS", "AdaptiveGMM", "Detector", "FastRelease", "FreeDecayLowPassedGMM",
-           "FreeDecayRelease", "GMMBic", "GMMDetector", "GMRCusum", "GMRDetector", "IdentifiedFriction", "LowPassed",
-           "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf", "LowPassedTR", "NominalFriction", "TotalResidual",
-           "bic_elbow", "joint_indices", "load_detector", "sample_scores"]
+__all__ = ["GMMCV", "REGISTRY", "SUPERVISED_REGISTRY", "TRACKS", "AdaptiveGMM", "BoostedClassifier", "Detector",
+           "FastRelease", "FreeDecayLowPassedGMM", "FreeDecayRelease", "GMMBic", "GMMDetector", "GMRCusum",
+           "GMRDetector", "IdentifiedFriction", "LowPassed", "LowPassedAdaptiveGMM", "LowPassedGMM", "LowPassedIDf",
+           "LowPassedTR", "NominalFriction", "TotalResidual", "bic_elbow", "joint_indices", "load_detector",
+           "sample_scores"]

@@ -228,3 +228,17 @@ def free_decay_low_pass(r, t, coefficient, gain, windows, variance, level, targe
         free_decay_step(r[begin : k + 1], t[begin : k + 1], y[k - 1], coefficient[k], gain, windows, variance, level,
                         target, y[k])
     return y
+
+
+@njit(cache=True)
+def tree_ensemble_sum(x, feature, threshold, left, right, leaf, value, roots, baseline):  # pragma: no cover - compiled
+    """``detectors.supervised.BoostedClassifier``'s log-odds of one sample ``x`` (its features): the baseline plus each
+    tree's leaf value, a node sending x left where x[feature] <= threshold, as scikit-learn's predictor does for
+    numerical splits; tests/detectors/test_supervised.py checks it against ``decision_function``."""
+    total = baseline
+    for root in roots:
+        node = root
+        while not leaf[node]:
+            node = left[node] if x[feature[node]] <= threshold[node] else right[node]
+        total += value[node]
+    return total

@@ -8,7 +8,8 @@ writable). A fresh clone would pay that inside its first benchmark, once per poo
 through the code that runs them: a leaderboard of every registered detector on a short benchmark (its rollouts
 written and read back as the real ones are), then each fitted detector updated online, so that each kernel is
 compiled for the argument types the real runs pass. An option that those runs leave out, the observer's
-internal-torque model, is then run once on its own.
+internal-torque model, is then run once on its own, and so is the supervised track's row, whose labelled runs the
+short benchmark's few seconds cannot be sure to hold.
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def compile_kernels() -> dict[str, str]:
         for info in infos:
             evaluation.model.update(None, info)
     _run_observer_with_internal_torque()
+    _run_supervised_detector()
     compiled, loaded, inside = OUTCOMES
     return {name: compiled if kernel.stats.cache_misses else loaded if kernel.stats.cache_hits else inside
             for name, kernel in kernels().items()}
@@ -77,3 +79,21 @@ def _run_observer_with_internal_torque() -> None:
     zeros = np.zeros(N_JOINTS)
     observer = MomentumObserver(N_JOINTS, CONTROL_DT, internal_torque=lambda q, qd: -0.1 * qd)
     observer.update(zeros, np.eye(N_JOINTS), np.zeros((N_JOINTS, N_JOINTS)), zeros, zeros, zeros)
+
+
+def _run_supervised_detector() -> None:
+    """The supervised row fitted on a few labelled seconds of noise with held contacts, then one online update."""
+    import numpy as np
+    import pandas as pd
+
+    from detectors import BoostedClassifier
+    from gmmcd_env.core.constants import CONTROL_DT, N_JOINTS
+
+    rows = 2000
+    contact = (np.arange(rows) // 250) % 2 == 1
+    noise = np.random.default_rng(0).normal(size=(rows, N_JOINTS))
+    frame = pd.DataFrame({"t": np.arange(rows) * CONTROL_DT, "in_collision": contact,
+                          **{f"r{j + 1}": noise[:, j] + 5.0 * contact for j in range(N_JOINTS)},
+                          **{f"tau_ext{j + 1}": 5.0 * contact for j in range(N_JOINTS)}})
+    detector = BoostedClassifier(max_iter=2).fit(frame)
+    detector.update(None, {"t": 0.0, "residual": np.zeros(N_JOINTS)})

@@ -180,10 +180,16 @@ def evaluation_key(name: str, detector: object, arm: ArmRuns, paths: dict[Run, P
         return None
     digest = hashlib.sha256()
     cls = type(detector)
+    runs = (*arm.fit, *arm.test, *(arm.labelled if is_supervised(detector) else ()))
     digest.update(repr((name, cls.__module__, cls.__qualname__, sorted(detector.get_params(deep=True).items()),
-                        [paths[r].name for r in (*arm.fit, *arm.test)], headline)).encode())
+                        [paths[r].name for r in runs], headline)).encode())
     digest.update(scoring_digest(*detector_classes(detector)))
     return digest.hexdigest()[:24]
+
+
+def is_supervised(detector: object) -> bool:
+    """Whether ``detector`` is of the "supervised" track, which learns from the labelled runs."""
+    return getattr(detector, "track", None) == "supervised"
 
 
 def _read_evaluation(path: Path, name: str) -> Evaluation | None:
@@ -228,10 +234,12 @@ def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tupl
     """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers; the
     mixtures fitted are kept in and read from ``mixtures`` (``detectors.mixture_cache``; None: in memory only)."""
     fit, test = load(arm.fit, paths), load(arm.test, paths)
+    labelled = load(arm.labelled, paths) if any(is_supervised(d) for _, d, _ in detectors) else None
     evaluations = []
     with MIXTURES.on_disk(mixtures):
         for name, detector, path in detectors:
-            evaluations.append(evaluate(name, detector, fit, test, headline))
+            evaluations.append(evaluate(name, detector, fit, test, headline, labelled if is_supervised(detector)
+                                        else None))
             if path is not None:
                 _write_evaluation(path, evaluations[-1])
     return evaluations
@@ -247,8 +255,12 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
 
     if len({name for name, _ in detectors}) != len(detectors):
         raise ValueError("detectors: two detectors share a name")
+    supervised = [name for name, detector in detectors if is_supervised(detector)]
+    if supervised and not spec.labelled_episodes:
+        raise ValueError(f"{spec.name} has no labelled runs (labelled_episodes 0), which the supervised detector(s) "
+                         f"{supervised} learn from")
     arms = spec.arms()
-    runs = [run for arm in arms for run in (*arm.fit, *arm.test)]
+    runs = [run for arm in arms for run in (*arm.fit, *arm.test, *(arm.labelled if supervised else ()))]
     with tqdm(total=len(runs), desc="rollouts (cached ones are instant)", disable=not progress, leave=False) as bar:
         paths = ensure_rollouts(runs, cache, jobs, progress=bar.update, backend=backend)
     store = Path(cache) / "evaluations"

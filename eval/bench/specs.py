@@ -23,6 +23,10 @@ from typing import Any
 from gmmcd_env.envs.registration import ENV_ID, ENV_ID_V0
 from gmmcd_env.tasks.pushes import PAPER_PROTOCOL
 
+# The first seed of arm a's labelled runs is LABELLED_SEED + 100 a: far above every test seed (10000 + 100 a + k for
+# the arms of every benchmark and the tuning arms), so that the supervised track never learns from a test run.
+LABELLED_SEED = 1_000_000
+
 
 @dataclass(frozen=True)
 class Run:
@@ -39,11 +43,12 @@ class Run:
 
 @dataclass(frozen=True)
 class ArmRuns:
-    """The fitting and test rollouts of one as-built arm."""
+    """The fitting and test rollouts of one as-built arm, and the labelled runs the supervised track learns from."""
 
     arm_seed: int
     fit: tuple[Run, ...]
     test: tuple[Run, ...]
+    labelled: tuple[Run, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,8 @@ class BenchmarkSpec:
     headline: str = "all"  # the headline's positive class: "all" collision time, or "observable" (eval.scoring)
     protocol: str = ""  # how the env differs from its default, for readers (the description shows env otherwise)
     tier_arms: tuple[tuple[str, int], ...] = ()  # arms 0..n-1 on the tiers named here (sized per tier)
+    # Pushed runs of the test motion per arm whose labels the supervised track learns from (0: that track is not run)
+    labelled_episodes: int = 0
 
     def with_tier(self, tier: str) -> BenchmarkSpec:
         """The same benchmark on hardware tier ``tier`` (``gmmcd_env.sim.tiers``), named after it, on the arms
@@ -78,7 +85,8 @@ class BenchmarkSpec:
                        tier_arms=tuple((tier, min(n, count)) for tier, n in self.tier_arms))
 
     def arms(self) -> list[ArmRuns]:
-        """Every rollout of the benchmark, seeds pinned: the test seed of arm a is 10000 + 100 a."""
+        """Every rollout of the benchmark, seeds pinned: the test seed of arm a is 10000 + 100 a, its labelled runs'
+        LABELLED_SEED + 100 a (no test run of any arm starts there)."""
         out = []
         for arm in self.arm_seeds:
             base = {"arm_seed": arm, **self.env}
@@ -89,7 +97,9 @@ class BenchmarkSpec:
             test = (Run(self.test_episodes, 10_000 + 100 * arm,
                         tuple(sorted({"pushes": True, **base, "trajectory": "test",  # env may set a push protocol
                                       "episode_seconds": self.test_seconds}.items())), self.env_id),)
-            out.append(ArmRuns(arm, fit, test))
+            labelled = tuple(replace(run, episodes=self.labelled_episodes, seed=LABELLED_SEED + 100 * arm)
+                             for run in test if self.labelled_episodes)
+            out.append(ArmRuns(arm, fit, test, labelled))
         return out
 
     def describe(self) -> str:
@@ -102,6 +112,9 @@ class BenchmarkSpec:
                 f"of the test motion with random pushes" + (f"; {setting}" if setting else "") + tier + headline)
 
 
+# The supervised track's labelled runs (bench-v2 only): as many pushed episodes per arm as it tests on, chosen on
+# tuning arms 900 and 901, where GB-sup had 0.77-0.98 % FP at 90 % TP from one labelled minute and 0.23-0.26 % from
+# three (detectors.supervised).
 # bench-v2: bench-v1's runs per arm, the paper's push protocol (gmmcd_env.tasks.pushes.PAPER_PROTOCOL) and a
 # headline on observable collision time; one tier at a time, each sized as bench-v1 was, for a 95 % CI of at
 # most +-3 points on the paired GMM - TR difference: n >= (t s / 3)^2 arms for the per-arm standard deviation
@@ -114,9 +127,10 @@ TIER_ARMS = (("paper", 32), ("fine", 48), ("worn", 40), ("hobby", 24))
 V2 = {"env": {"pushes": PAPER_PROTOCOL, "tier": "paper"}, "headline": "observable",
       "protocol": "pushes as the paper gives them (PAPER_PROTOCOL)"}
 BENCHMARKS = {
-    "bench-v2": BenchmarkSpec("bench-v2", arm_seeds=tuple(range(32)), env_id=ENV_ID, tier_arms=TIER_ARMS, **V2),
+    "bench-v2": BenchmarkSpec("bench-v2", arm_seeds=tuple(range(32)), env_id=ENV_ID, tier_arms=TIER_ARMS,
+                              labelled_episodes=3, **V2),
     "bench-v2-quick": BenchmarkSpec("bench-v2-quick", arm_seeds=(0, 1, 2), fit_excitation_seeds=(0,), fit_seconds=30.0,
-                                    test_episodes=1, test_seconds=60.0, env_id=ENV_ID, **V2),
+                                    test_episodes=1, test_seconds=60.0, env_id=ENV_ID, labelled_episodes=1, **V2),
     "bench-v1": BenchmarkSpec("bench-v1", arm_seeds=tuple(range(16)), env_id=ENV_ID),
     "bench-v1-quick": BenchmarkSpec("bench-v1-quick", arm_seeds=(0, 1, 2), fit_excitation_seeds=(0,), fit_seconds=30.0,
                                     test_episodes=1, test_seconds=60.0, env_id=ENV_ID),

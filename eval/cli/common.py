@@ -25,16 +25,19 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 class Registered(Sequence):
-    """The names in a registry (``"module:attribute"``), imported only when argparse needs them (to check
-    a value or show the choices), so that the registry's imports do not slow every command."""
+    """The names in one or more registries (``"module:attribute"``), imported only when argparse needs them (to
+    check a value or show the choices), so that the registry's imports do not slow every command."""
 
-    def __init__(self, where: str):
+    def __init__(self, *where: str):
         self.where = where
 
     @cached_property
     def names(self) -> list[str]:
-        module, _, attribute = self.where.partition(":")
-        return list(getattr(importlib.import_module(module), attribute))
+        found = []
+        for where in self.where:
+            module, _, attribute = where.partition(":")
+            found.extend(getattr(importlib.import_module(module), attribute))
+        return found
 
     def __getitem__(self, index):
         return self.names[index]
@@ -73,7 +76,8 @@ def add_detector_argument(parser: argparse.ArgumentParser, default: str = "all r
         "--detector", action="append", type=detector_spec, metavar="NAME|module:Class",
         help=f"a registered detector (%(registered)s) or a 'package.module:Class' path; repeat for several "
              f"(default: {default})")
-    action.registered = Registered("detectors:REGISTRY")  # shown by %(registered)s, imported only then
+    # shown by %(registered)s, imported only then
+    action.registered = Registered("detectors:REGISTRY", "detectors:SUPERVISED_REGISTRY")
 
 
 def add_env_arguments(parser: argparse.ArgumentParser) -> None:
@@ -124,11 +128,12 @@ def add_out_dir_arguments(parser: argparse.ArgumentParser, **out: Any) -> None:
                         help="write into --out even if it holds files gmmcd did not write (they are kept)")
 
 
-def chosen_detectors(chosen: list[tuple[str, Any]] | None) -> list[tuple[str, Any]]:
-    """The detectors given with --detector, or every registered one."""
-    from detectors import REGISTRY, load_detector
+def chosen_detectors(chosen: list[tuple[str, Any]] | None, supervised: bool = False) -> list[tuple[str, Any]]:
+    """The detectors given with --detector, or every registered one, those of the supervised track (which learn
+    from labelled runs) only where ``supervised``."""
+    from detectors import REGISTRY, SUPERVISED_REGISTRY, load_detector
 
-    return chosen or [load_detector(name) for name in REGISTRY]
+    return chosen or [load_detector(name) for name in (*REGISTRY, *(SUPERVISED_REGISTRY if supervised else ()))]
 
 
 def checked_cache(args: argparse.Namespace) -> Path:

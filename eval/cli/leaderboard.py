@@ -33,7 +33,9 @@ def leaderboard_command(args: argparse.Namespace) -> int:
         spec = replace(spec, name=f"{spec.name} protocol", env_id=args.env)
     if args.arms is not None:
         spec = spec.with_arms(args.arms)
-    detectors = chosen_detectors(args.detector)
+    if args.supervised and not spec.labelled_episodes:
+        raise ValueError(f"--supervised: {spec.name} has no labelled runs for the supervised track to learn from")
+    detectors = chosen_detectors(args.detector, supervised=args.supervised)
     start = time.perf_counter()
     if args.tier == "all":
         return _tier_map(args, spec, detectors, start)
@@ -92,6 +94,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--arms", type=int, metavar="N",
                    help="the benchmark's first N arms only (on every tier): a smaller run than the sized one")
     add_detector_argument(p)
+    p.add_argument("--supervised", action="store_true",
+                   help="also run the supervised track (GB-sup), which learns from labelled pushed runs the benchmark "
+                        "adds to each arm (bench-v2: 3 x 60 s, about a third more time cold)")
     add_out_dir_arguments(p, default="leaderboard", help="output directory (an earlier output there is replaced)")
     p.add_argument("--cache", metavar="DIR", help="rollout cache directory (default: $GMMCD_CACHE or "
                                                   "~/.cache/gmmcd/rollouts)")

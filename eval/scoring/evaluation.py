@@ -70,10 +70,12 @@ def thin(curve: Roc) -> Roc:
     return Roc(curve.fpr[keep], curve.tpr[keep], curve.thresholds[keep])
 
 
-def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headline: str = "all") -> Evaluation:
+def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headline: str = "all",
+             labelled: pd.DataFrame | None = None) -> Evaluation:
     """Fit a fresh copy of ``detector`` on ``fit`` (collision-free) and score it on ``test``; the headline's
     positive class is every collision sample (``headline="all"``, the paper's) or only the observable ones
-    (``"observable"``, see ``eval.scoring.attribution.observable``)."""
+    (``"observable"``, see ``eval.scoring.attribution.observable``). A detector of the "supervised" track learns
+    from ``labelled`` pushed runs instead (``supervised_training``), which must not be ``test``'s."""
     if headline not in HEADLINES:
         raise ValueError(f"headline: expected one of {HEADLINES}, got {headline!r}")
     check_test_data(test)
@@ -84,7 +86,13 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
         model = clone(detector)
     except TypeError:  # not a scikit-learn estimator: a deep copy is the next best fresh start
         model = copy.deepcopy(detector)
-    model.fit(fit)
+    if getattr(model, "track", None) == "supervised":
+        if labelled is None:
+            raise ValueError(f"{name} is a supervised detector: it learns from labelled pushed runs, and none were "
+                             "given (a benchmark gives them with labelled_episodes > 0)")
+        model.fit(*supervised_training(labelled, fit, headline))
+    else:
+        model.fit(fit)
     score = sample_scores(model, test)
     if score.shape != (len(test),):
         raise ValueError(f"{name}.score_samples returned shape {score.shape}, expected ({len(test)},)")
@@ -111,6 +119,23 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
                       breakdown(test, alarm, weight, events, "kind") if has_kinds else pd.DataFrame(),
                       breakdown(test, alarm, weight, events, "target") if has_kinds else pd.DataFrame(), quiet,
                       model, joints)
+
+
+def supervised_training(labelled: pd.DataFrame, fit: pd.DataFrame, headline: str) -> tuple[pd.DataFrame, np.ndarray,
+                                                                                          np.ndarray]:
+    """(data, labels, sample weights) a supervised detector learns from: the ``labelled`` pushed runs, each row
+    labelled with the headline's positive class, so that it learns what it is scored on; with the observable headline
+    (judged against the ``fit`` runs' residual spread), unobservable collision rows are in neither class (weight 0)
+    but stay in the data, whose filters need every sample."""
+    check_test_data(labelled)
+    truth = labelled["in_collision"].to_numpy(bool)
+    if headline == "all":
+        return labelled, truth, np.ones(len(labelled))
+    positive = observable(labelled, fit)
+    if positive is None or not positive.any():
+        raise ValueError("headline 'observable': the labelled runs need tau_ext{i} columns and some observable "
+                         "collision time")
+    return labelled, positive, (positive | ~truth).astype(float)
 
 
 def _joint_scores(model, test: pd.DataFrame) -> np.ndarray | None:

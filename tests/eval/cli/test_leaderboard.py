@@ -126,3 +126,24 @@ def test_cli_out_keeps_what_is_there(log, cache, tmp_path, capsys, monkeypatch, 
         monkeypatch.setattr(eval.bench.leaderboard, name, function)
     assert main([*args, str(thesis), "--force"]) == 0
     assert (thesis / "thesis.tex").read_text() == "chapter 1" and (thesis / "leaderboard.csv").exists()
+
+
+def test_cli_leaderboard_supervised(cache, tmp_path, capsys, monkeypatch):
+    """`--supervised` adds the supervised track's row where the benchmark has labelled runs, and is refused with
+    one line where it has none; without it the default detectors are the collision-free registry's."""
+    from dataclasses import replace
+
+    from detectors import REGISTRY, SUPERVISED_REGISTRY
+    from eval.cli.common import chosen_detectors
+
+    assert [name for name, _ in chosen_detectors(None)] == list(REGISTRY)
+    assert [name for name, _ in chosen_detectors(None, supervised=True)] == [*REGISTRY, *SUPERVISED_REGISTRY]
+    monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", TINY)
+    args = ["leaderboard", "--benchmark", "tiny", "--out", str(tmp_path / "out"), "--cache", str(cache),
+            "--no-progress", "--jobs", "1", "--supervised"]
+    assert main(args) == 2
+    assert "no labelled runs" in capsys.readouterr().err
+    monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", replace(TINY, labelled_episodes=1))
+    assert main([*args, "--detector", "TR", "--detector", "GB-sup"]) == 0
+    table = pd.read_csv(tmp_path / "out" / "leaderboard.csv")
+    assert dict(zip(table.detector, table.track)) == {"TR": "paper", "GB-sup": "supervised"}

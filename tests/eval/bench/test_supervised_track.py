@@ -1,0 +1,84 @@
+"""The supervised track in the leaderboard: labelled runs of their own seeds, and a row that learns from them."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from detectors import load_detector
+from eval import BenchmarkSpec, run_leaderboard
+from eval.bench.leaderboard import evaluation_key
+from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.specs import BENCHMARKS, LABELLED_SEED, TUNING_ARMS, tuning_spec
+from eval.scoring.evaluation import evaluate, supervised_training
+from tests.eval.tiny import TINY
+
+LABELLED = replace(TINY, name="tiny-labelled", labelled_episodes=1)
+
+
+def test_labelled_runs_share_no_seed_with_any_test_run():
+    """Every benchmark's and the tuning arms' test episodes start at seeds no labelled episode of any arm uses."""
+    specs = [*BENCHMARKS.values(), tuning_spec(tuple(range(900, 948)))]
+    test_seeds = {run.seed + k for spec in specs for arm in spec.arms() for run in arm.test for k in range(run.episodes)}
+    labelled = {LABELLED_SEED + 100 * arm + k for arm in [*range(48), *TUNING_ARMS, *range(900, 948)] for k in range(3)}
+    assert not test_seeds & labelled
+    arm = LABELLED.arms()[0]
+    assert len(arm.labelled) == 1 and arm.labelled[0].seed == LABELLED_SEED
+    assert arm.labelled[0].env == arm.test[0].env  # the test motion and its pushes, other seeds
+    assert TINY.arms()[0].labelled == ()
+
+
+def test_a_benchmark_without_labelled_runs_refuses_a_supervised_row(tmp_path):
+    with pytest.raises(ValueError, match="no labelled runs"):
+        run_leaderboard(TINY, [load_detector("GB-sup")], cache=tmp_path, jobs=1, progress=False)
+
+
+def test_a_supervised_row_learns_from_the_labelled_runs(cache):
+    """GB-sup's row is in the supervised track, was fitted on the labelled run (its labels observable collision time),
+    and only its key holds the labelled run: TR's evaluation is the one the tiny benchmark cached."""
+    spec = replace(LABELLED, headline="observable")
+    result = run_leaderboard(spec, [load_detector("TR"), load_detector("GB-sup")], cache=cache, jobs=1,
+                             progress=False)
+    table = result.table().set_index("detector")
+    assert table.loc["GB-sup", "track"] == "supervised" and table.loc["TR", "track"] == "paper"
+    assert 0.5 < table.loc["GB-sup", "auc"] <= 1.0
+    arm = spec.arms()[0]
+    paths = ensure_rollouts([*arm.fit, *arm.test, *arm.labelled], cache, jobs=1)
+    fit, test, labelled = load(arm.fit, paths), load(arm.test, paths), load(arm.labelled, paths)
+    assert not labelled[["t", "r1"]].equals(test[["t", "r1"]])
+    again = evaluate("GB-sup", load_detector("GB-sup")[1], fit, test, "observable", labelled)
+    assert again.summary == result.evaluations[("GB-sup", 0)].summary
+    _, tr = load_detector("TR")
+    assert evaluation_key("TR", tr, arm, paths, "observable") == evaluation_key("TR", tr, TINY.arms()[0], paths,
+                                                                               "observable")
+    _, gb = load_detector("GB-sup")
+    unlabelled = replace(arm, labelled=())
+    assert evaluation_key("GB-sup", gb, arm, paths, "observable") != evaluation_key("GB-sup", gb, unlabelled, paths,
+                                                                                   "observable")
+
+
+def test_the_training_labels_are_the_headlines_classes(frames):
+    """With the observable headline, unobservable collision rows weigh 0; with the paper's, every row counts."""
+    fit, test = frames
+    data, positive, weight = supervised_training(test, fit, "observable")
+    truth = test["in_collision"].to_numpy(bool)
+    assert data is test and (positive <= truth).all() and positive.any() and (positive < truth).any()
+    np.testing.assert_array_equal(weight, (positive | ~truth).astype(float))
+    _, labels, every = supervised_training(test, fit, "all")
+    np.testing.assert_array_equal(labels, truth)
+    assert (every == 1).all()
+
+
+def test_evaluate_needs_labelled_runs_for_a_supervised_detector(frames):
+    fit, test = frames
+    with pytest.raises(ValueError, match="learns from labelled pushed runs"):
+        evaluate("GB-sup", load_detector("GB-sup")[1], fit, test)
+
+
+def test_bench_v2_has_labelled_runs_and_the_published_benchmarks_none():
+    """bench-v2 labels as many episodes as it tests on; bench-v0's and bench-v1's rollouts stay what they were."""
+    v2 = BENCHMARKS["bench-v2"]
+    assert v2.labelled_episodes == v2.test_episodes and BENCHMARKS["bench-v2-quick"].labelled_episodes == 1
+    assert all(not BENCHMARKS[name].labelled_episodes for name in ("bench-v0", "bench-v1", "bench-v0-quick",
+                                                                    "bench-v1-quick"))
+    assert BenchmarkSpec("x", arm_seeds=(0,)).labelled_episodes == 0
