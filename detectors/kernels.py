@@ -242,3 +242,28 @@ def tree_ensemble_sum(x, feature, threshold, left, right, leaf, value, roots, ba
             node = left[node] if x[feature[node]] <= threshold[node] else right[node]
         total += value[node]
     return total
+
+
+@njit(cache=True)
+def supervised_sample_score(r, filtered, a, first, spread, numbers, feature, threshold, left, right, leaf, value, roots,
+                            baseline):  # pragma: no cover - compiled; tests/detectors/test_supervised.py checks it
+    """One sample of ``BoostedClassifier.update``: advance the residual's low-passes ``filtered`` (time constants x
+    joints, in place; coefficients ``a``, or start them at ``r`` where ``first``), build each joint's features as
+    ``BoostedClassifier._features`` does and return the largest joint's log-odds."""
+    levels, joints = filtered.shape[0] + 1, r.shape[0]
+    raw = np.empty(levels)
+    x = np.empty(2 * levels)
+    best = -np.inf
+    for j in range(joints):
+        raw[0] = r[j]
+        for k in range(levels - 1):
+            filtered[k, j] = r[j] if first else a[k] * filtered[k, j] + (1.0 - a[k]) * r[j]
+            raw[k + 1] = filtered[k, j]
+        factor = (-1.0 if raw[levels - 1] < 0 else 1.0) / spread[j]
+        for k in range(levels):
+            x[k] = raw[k] * factor
+        for k in range(levels - 1):
+            x[levels + k] = x[k] - x[k + 1]
+        x[2 * levels - 1] = numbers[j]
+        best = max(best, tree_ensemble_sum(x, feature, threshold, left, right, leaf, value, roots, baseline))
+    return best

@@ -10,17 +10,17 @@ every joint, learnt from all joints' samples: a joint is in contact where the ro
 joint's true external torque exceeds its free spread (the benchmark's rule of observable collision time, per joint).
 Pooled so, a push on one joint teaches every joint, and the joint's number lets the trees keep what differs
 between joints. It is trained on labelled pushed runs of the arm whose seeds no test run uses; its score is the
-log-odds of a contact. Chosen on tuning arms 900 and 901 (FP at 90 % TP; GMM-lp 0.93 and 0.78 %, GMM-lp-decay
-0.41 and 0.23 %): a classifier on every joint's signals at once, the joint velocities among them, learnt where in
-the motion its labelled minute's pushes came (1.8 and 33 %); without the velocities 2.2 and 11 %; pooled over joints
-without the joint's number 15 % on arm 900, the wrist joints' free tails then above the others'; with it 0.77 and
-0.98 % from one labelled minute, 0.23 and 0.26 % from three (with the joint's velocity among the features too, 0.95
-and 0.91 %, 0.29 and 0.32 %). It is the ``supervised`` track's row,
-``GB-sup``: no real arm comes with such labels, so it says what labels would buy, not what a detector can do on
-an unlabelled arm.
+log-odds of a contact. Chosen on tuning arms 900 and 901 (``benchmarks/supervised_features.py``, FP at 90 % TP from
+one labelled minute and from three; GMM-lp 0.93 and 0.78 %, GMM-lp-decay 0.41 and 0.23 %): one classifier on every
+joint's signals at once 2.22 and 15.9 %, 1.06 and 1.25 % with the joint velocities (the trees learnt where in the
+motion the labelled pushes came), 2.05 and 15.2 %, 1.01 and 1.45 % without; pooled over joints without the joint's
+number 15.5 and 13.7 %, 19.6 and 15.6 % (the wrist joints' free tails then score above the others'); with it 0.77
+and 0.98 %, 0.23 and 0.26 %; with the joint's velocity too 0.95 and 0.91 %, 0.29 and 0.32 %. It is the
+``supervised`` track's row, ``GB-sup``: no real arm comes with such labels, so it says what labels would buy, not
+what a detector can do on an unlabelled arm.
 
-Online, the trees are evaluated by a compiled kernel (``detectors.kernels.tree_ensemble_sum``) from the fitted
-classifier's tree arrays: scikit-learn's ``decision_function`` on one row costs milliseconds, more than the
+Online, the filters and the trees run in a compiled kernel (``detectors.kernels.supervised_sample_score``) on the
+fitted classifier's tree arrays: scikit-learn's ``decision_function`` on one row costs milliseconds, more than the
 500 Hz loop's 2 ms, and scikit-learn exposes its trees only through the private ``_predictors`` (a test
 checks the kernel against ``decision_function``, so a change there fails loudly).
 """
@@ -80,6 +80,7 @@ class BoostedClassifier(Detector):
                              "which joints felt each contact")
         self._joint_index = np.asarray(self.joints_) - 1
         self._joint_numbers = np.asarray(self.joints_, dtype=float)
+        self._time_constants = np.asarray(self.time_constants, dtype=float)
         weight = self._weights(data, sample_weight)
         free = ~truth & (weight > 0)
         if not truth[weight > 0].any() or not free.any():
@@ -125,20 +126,16 @@ class BoostedClassifier(Detector):
         self._t: float | None = None
 
     def update(self, obs: np.ndarray, info: dict[str, Any]) -> float:
-        from detectors.kernels import tree_ensemble_sum
+        from detectors.kernels import supervised_sample_score
 
         self._check_fitted()
         step = self._sample_step(info)
         r = np.asarray(info["residual"], dtype=float)[self._joint_index]
-        if self._filtered is None:
-            self._filtered = np.tile(r, (len(self.time_constants), 1))
-        else:
-            a = np.exp(-step / np.asarray(self.time_constants))[:, None]
-            self._filtered = a * self._filtered + (1.0 - a) * r
-        levels = np.vstack([r, self._filtered]) * (_sign(self._filtered[-1]) / self.spread_)
-        features = np.vstack([levels, levels[:-1] - levels[1:], self._joint_numbers])
-        return max(tree_ensemble_sum(np.ascontiguousarray(features[:, j]), *self._trees)
-                   for j in range(features.shape[1]))
+        first = self._filtered is None
+        if first:
+            self._filtered = np.empty((len(self.time_constants), len(r)))
+        return supervised_sample_score(r, self._filtered, np.exp(-step / self._time_constants), first, self.spread_,
+                                       self._joint_numbers, *self._trees)
 
     def _row_scores(self, x: np.ndarray, rows: int) -> np.ndarray:
         """The largest joint's score of each of ``rows`` rows from their stacked joint features ``x``."""

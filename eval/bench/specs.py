@@ -114,7 +114,7 @@ class BenchmarkSpec:
 
 # The supervised track's labelled runs (bench-v2 only): as many pushed episodes per arm as it tests on, chosen on
 # tuning arms 900 and 901, where GB-sup had 0.77-0.98 % FP at 90 % TP from one labelled minute and 0.23-0.26 % from
-# three (detectors.supervised).
+# three (benchmarks/supervised_features.py).
 # bench-v2: bench-v1's runs per arm, the paper's push protocol (gmmcd_env.tasks.pushes.PAPER_PROTOCOL) and a
 # headline on observable collision time; one tier at a time, each sized as bench-v1 was, for a 95 % CI of at
 # most +-3 points on the paired GMM - TR difference: n >= (t s / 3)^2 arms for the per-arm standard deviation

@@ -115,3 +115,10 @@ def test_cli_evaluate_empty_csv(tmp_path, capsys):
     assert main(["evaluate", "--data", str(empty), "--fit", "episode == 0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(empty) in err
+
+
+def test_cli_evaluate_refuses_the_supervised_row(log, tmp_path, capsys):
+    """A recorded log holds no labelled runs apart from its test part: `--detector GB-sup` exits 2 in one line."""
+    assert main(["evaluate", "--data", str(log), "--fit", "episode == 0", "--detector", "GB-sup"]) == 2
+    err = capsys.readouterr().err
+    assert "GB-sup is a supervised detector" in err and len(err.strip().splitlines()) == 1
