@@ -34,20 +34,21 @@ def test_a_benchmark_without_labelled_runs_refuses_a_supervised_row(tmp_path):
 
 
 def test_a_supervised_row_learns_from_the_labelled_runs(cache):
-    """GB-sup's row is in the supervised track, was fitted on the labelled run (its labels observable collision time),
-    and only its key holds the labelled run: TR's evaluation is the one the tiny benchmark cached."""
+    """GB-sup's row is in the supervised track and was fitted on the labelled run (not the test run), and only its
+    key holds the labelled run: TR's key is the one of the benchmark without labelled runs."""
     spec = replace(LABELLED, headline="observable")
-    result = run_leaderboard(spec, [load_detector("TR"), load_detector("GB-sup")], cache=cache, jobs=1,
-                             progress=False)
+    result = run_leaderboard(spec, [load_detector("GB-sup")], cache=cache, jobs=1, progress=False)
     table = result.table().set_index("detector")
-    assert table.loc["GB-sup", "track"] == "supervised" and table.loc["TR", "track"] == "paper"
+    assert table.loc["GB-sup", "track"] == "supervised"
     assert 0.5 < table.loc["GB-sup", "auc"] <= 1.0
     arm = spec.arms()[0]
     paths = ensure_rollouts([*arm.fit, *arm.test, *arm.labelled], cache, jobs=1)
-    fit, test, labelled = load(arm.fit, paths), load(arm.test, paths), load(arm.labelled, paths)
-    assert not labelled[["t", "r1"]].equals(test[["t", "r1"]])
-    again = evaluate("GB-sup", load_detector("GB-sup")[1], fit, test, "observable", labelled)
-    assert again.summary == result.evaluations[("GB-sup", 0)].summary
+    test, labelled = load(arm.test, paths), load(arm.labelled, paths)
+    model = result.evaluations[("GB-sup", 0)].model
+    spread = {name: frame.loc[~frame["in_collision"], "r1"].std(ddof=0) for name, frame in
+              (("labelled", labelled), ("test", test))}
+    assert model.spread_[0] == pytest.approx(spread["labelled"], rel=1e-12)
+    assert model.spread_[0] != pytest.approx(spread["test"], rel=1e-3)
     _, tr = load_detector("TR")
     assert evaluation_key("TR", tr, arm, paths, "observable") == evaluation_key("TR", tr, TINY.arms()[0], paths,
                                                                                "observable")
