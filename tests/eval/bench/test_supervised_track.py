@@ -11,9 +11,7 @@ from eval.bench.leaderboard import evaluation_key
 from eval.bench.rollouts import ensure_rollouts, load
 from eval.bench.specs import BENCHMARKS, LABELLED_SEED, TUNING_ARMS, tuning_spec
 from eval.scoring.evaluation import evaluate, supervised_training
-from tests.eval.tiny import TINY
-
-LABELLED = replace(TINY, name="tiny-labelled", labelled_episodes=1)
+from tests.eval.tiny import TINY, TINY_LABELLED
 
 
 def test_labelled_runs_share_no_seed_with_any_test_run():
@@ -22,7 +20,7 @@ def test_labelled_runs_share_no_seed_with_any_test_run():
     test_seeds = {run.seed + k for spec in specs for arm in spec.arms() for run in arm.test for k in range(run.episodes)}
     labelled = {LABELLED_SEED + 100 * arm + k for arm in [*range(48), *TUNING_ARMS, *range(900, 948)] for k in range(3)}
     assert not test_seeds & labelled
-    arm = LABELLED.arms()[0]
+    arm = TINY_LABELLED.arms()[0]
     assert len(arm.labelled) == 1 and arm.labelled[0].seed == LABELLED_SEED
     assert arm.labelled[0].env == arm.test[0].env  # the test motion and its pushes, other seeds
     assert TINY.arms()[0].labelled == ()
@@ -33,10 +31,11 @@ def test_a_benchmark_without_labelled_runs_refuses_a_supervised_row(tmp_path):
         run_leaderboard(TINY, [load_detector("GB-sup")], cache=tmp_path, jobs=1, progress=False)
 
 
+@pytest.mark.xdist_group("supervised track")  # with the CLI's test, which then finds this evaluation cached
 def test_a_supervised_row_learns_from_the_labelled_runs(cache):
     """GB-sup's row is in the supervised track and was fitted on the labelled run (not the test run), and only its
     key holds the labelled run: TR's key is the one of the benchmark without labelled runs."""
-    spec = replace(LABELLED, headline="observable")
+    spec = TINY_LABELLED
     result = run_leaderboard(spec, [load_detector("GB-sup")], cache=cache, jobs=1, progress=False)
     table = result.table().set_index("detector")
     assert table.loc["GB-sup", "track"] == "supervised"

@@ -128,13 +128,13 @@ def test_cli_out_keeps_what_is_there(log, cache, tmp_path, capsys, monkeypatch, 
     assert (thesis / "thesis.tex").read_text() == "chapter 1" and (thesis / "leaderboard.csv").exists()
 
 
+@pytest.mark.xdist_group("supervised track")  # with the leaderboard's test of the row: one fit of GB-sup
 def test_cli_leaderboard_supervised(cache, tmp_path, capsys, monkeypatch):
     """`--supervised` adds the supervised track's row where the benchmark has labelled runs, and is refused with
     one line where it has none; without it the default detectors are the collision-free registry's."""
-    from dataclasses import replace
-
     from detectors import REGISTRY, SUPERVISED_REGISTRY
     from eval.cli.common import chosen_detectors
+    from tests.eval.tiny import TINY_LABELLED
 
     assert [name for name, _ in chosen_detectors(None)] == list(REGISTRY)
     assert [name for name, _ in chosen_detectors(None, supervised=True)] == [*REGISTRY, *SUPERVISED_REGISTRY]
@@ -143,7 +143,7 @@ def test_cli_leaderboard_supervised(cache, tmp_path, capsys, monkeypatch):
             "--no-progress", "--jobs", "1", "--supervised"]
     assert main(args) == 2
     assert "no labelled runs" in capsys.readouterr().err
-    monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", replace(TINY, labelled_episodes=1))
+    monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", TINY_LABELLED)
     assert main([*args, "--detector", "TR", "--detector", "GB-sup"]) == 0
     table = pd.read_csv(tmp_path / "out" / "leaderboard.csv")
     assert dict(zip(table.detector, table.track)) == {"TR": "paper", "GB-sup": "supervised"}
