@@ -1,5 +1,7 @@
 """The eval tests' shared runs: the tiny benchmark's leaderboard (TR and GMM) with its cache, and a recorded log."""
 
+import shutil
+
 import pandas as pd
 import pytest
 
@@ -18,6 +20,15 @@ def cache(tmp_path_factory):
 @pytest.fixture(scope="session")
 def result(cache):
     return run_leaderboard(TINY, [load_detector("TR"), load_detector("GMM")], cache=cache, jobs=1, progress=False)
+
+
+@pytest.fixture(scope="session")
+def labelled_cache(result, cache, tmp_path_factory):
+    """A copy of the tiny benchmark's cache for the supervised track's tests, whose labelled rollouts must stay out of
+    the cache whose files other tests count."""
+    copy = tmp_path_factory.mktemp("labelled") / "cache"
+    shutil.copytree(cache, copy)
+    return copy
 
 
 @pytest.fixture(scope="session")

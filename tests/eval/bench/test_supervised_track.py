@@ -32,10 +32,11 @@ def test_a_benchmark_without_labelled_runs_refuses_a_supervised_row(tmp_path):
 
 
 @pytest.mark.xdist_group("supervised track")  # with the CLI's test, which then finds this evaluation cached
-def test_a_supervised_row_learns_from_the_labelled_runs(cache):
+def test_a_supervised_row_learns_from_the_labelled_runs(labelled_cache):
     """GB-sup's row is in the supervised track and was fitted on the labelled run (not the test run), and only its
     key holds the labelled run: TR's key is the one of the benchmark without labelled runs."""
     spec = TINY_LABELLED
+    cache = labelled_cache
     result = run_leaderboard(spec, [load_detector("GB-sup")], cache=cache, jobs=1, progress=False)
     table = result.table().set_index("detector")
     assert table.loc["GB-sup", "track"] == "supervised"

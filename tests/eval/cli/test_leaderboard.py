@@ -129,7 +129,7 @@ def test_cli_out_keeps_what_is_there(log, cache, tmp_path, capsys, monkeypatch, 
 
 
 @pytest.mark.xdist_group("supervised track")  # with the leaderboard's test of the row: one fit of GB-sup
-def test_cli_leaderboard_supervised(cache, tmp_path, capsys, monkeypatch):
+def test_cli_leaderboard_supervised(labelled_cache, tmp_path, capsys, monkeypatch):
     """`--supervised` adds the supervised track's row where the benchmark has labelled runs, and is refused with
     one line where it has none; without it the default detectors are the collision-free registry's."""
     from detectors import REGISTRY, SUPERVISED_REGISTRY
@@ -139,7 +139,7 @@ def test_cli_leaderboard_supervised(cache, tmp_path, capsys, monkeypatch):
     assert [name for name, _ in chosen_detectors(None)] == list(REGISTRY)
     assert [name for name, _ in chosen_detectors(None, supervised=True)] == [*REGISTRY, *SUPERVISED_REGISTRY]
     monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", TINY)
-    args = ["leaderboard", "--benchmark", "tiny", "--out", str(tmp_path / "out"), "--cache", str(cache),
+    args = ["leaderboard", "--benchmark", "tiny", "--out", str(tmp_path / "out"), "--cache", str(labelled_cache),
             "--no-progress", "--jobs", "1", "--supervised"]
     assert main(args) == 2
     assert "no labelled runs" in capsys.readouterr().err
