@@ -68,15 +68,17 @@ class Pooled(BoostedClassifier):
         super().__init__(**kwargs)
         self.variant = variant
 
-    def _features(self, data: pd.DataFrame, r: np.ndarray) -> np.ndarray:
-        x = super()._features(data, r)
+    def _arrays(self, data: pd.DataFrame) -> dict[str, np.ndarray]:
+        self._qd = data[[f"qd{j}" for j in self.joints_]].to_numpy()  # the rows _features is given next
+        return super()._arrays(data)
+
+    def _features(self, r: np.ndarray, step: np.ndarray) -> np.ndarray:
+        x = super()._features(r, step)
         if self.variant == "no joint number":
             return x[:, :-1]
         if self.variant == "with qd":
-            step = sample_steps(data, "Pooled", "its low-passes need the sample times")
             sign = np.where(low_pass(r, step, self.time_constants[-1]) < 0, -1.0, 1.0)
-            qd = data[[f"qd{j}" for j in self.joints_]].to_numpy() * sign
-            return np.column_stack([x, qd.T.ravel()])
+            return np.column_stack([x, (self._qd * sign).T.ravel()])
         return x
 
 

@@ -48,10 +48,11 @@ TRACKS = ("paper", "unsupervised", "supervised")
 def load_detector(spec: str) -> tuple[str, Detector]:
     """(name, default instance) for a name of REGISTRY or SUPERVISED_REGISTRY, or a ``package.module:ClassName``
     path."""
-    if spec in REGISTRY or spec in SUPERVISED_REGISTRY:
-        return spec, {**REGISTRY, **SUPERVISED_REGISTRY}[spec]()
+    registered = {**REGISTRY, **SUPERVISED_REGISTRY}
+    if spec in registered:
+        return spec, registered[spec]()
     if ":" not in spec:
-        raise ValueError(f"detector: {spec!r} is neither a registered name ({sorted({**REGISTRY, **SUPERVISED_REGISTRY})}) "
+        raise ValueError(f"detector: {spec!r} is neither a registered name ({sorted(registered)}) "
                          "nor a 'package.module:ClassName' path")
     module_name, _, class_name = spec.partition(":")
     try:

@@ -84,6 +84,19 @@ def sample_steps(data: pd.DataFrame, owner: str, why: str) -> np.ndarray:
     return step
 
 
+def collision_labels(owner: str, data: pd.DataFrame, y: Any, why: str) -> np.ndarray:
+    """Each row's collision label, as booleans: ``y``, or else ``data``'s column ``in_collision``; a ValueError naming
+    ``owner`` where there is not one per row or they hold a single class (``why`` says what needs both)."""
+    truth = np.asarray(data["in_collision"] if y is None and "in_collision" in data.columns else y)
+    if truth.ndim != 1 or len(truth) != len(data):
+        raise ValueError(f"{owner}: needs one collision label per row (y, or the column in_collision); {why}")
+    truth = truth.astype(bool)
+    if truth.all() or not truth.any():
+        raise ValueError(f"{owner}: the labels hold a single class ({int(truth.sum())} of {len(truth)} rows in "
+                         f"collision); {why}")
+    return truth
+
+
 def shared_fits_key(detector: Any) -> Hashable | None:
     """``detector.shared_fits()`` if it has one and the key can be hashed, else None (shares nothing): a plug-in
     detector need not implement it, and a key it gets wrong only costs it the sharing."""
@@ -149,13 +162,8 @@ class Detector(BaseEstimator):
     def score(self, data: pd.DataFrame, y: Any = None) -> float:
         """The duration-weighted ROC AUC of ``score_samples(data)`` against ``y`` (default: the column
         ``in_collision``): one number for the data set, larger = better, for scikit-learn's model selection."""
-        truth = np.asarray(data["in_collision"] if y is None and "in_collision" in data.columns else y)
-        if truth.ndim != 1 or len(truth) != len(data):
-            raise ValueError(f"{type(self).__name__}.score: needs one collision label per row (y, or the column "
-                             "in_collision); per-row scores are score_samples")
-        truth = truth.astype(bool)
-        if truth.all() or not truth.any():
-            raise ValueError(f"{type(self).__name__}.score: the labels hold a single class; an AUC needs both")
+        truth = collision_labels(f"{type(self).__name__}.score", data, y,
+                                 "an AUC needs both (per-row scores are score_samples)")
         weight = (sample_durations(data["t"].to_numpy(), data["episode"].to_numpy() if "episode" in data.columns
                                    else None) if "t" in data.columns else None)
         return float(roc_auc_score(truth, self.score_samples(data), sample_weight=weight))

@@ -34,7 +34,7 @@ import pandas as pd
 from sklearn.ensemble import HistGradientBoostingClassifier
 from threadpoolctl import threadpool_limits
 
-from detectors.base import Detector, check_finite, joint_indices, sample_steps
+from detectors.base import Detector, check_finite, collision_labels, joint_indices, sample_steps
 from detectors.smoothed import low_pass
 from gmmcd_env.core.durations import sample_durations
 
@@ -81,6 +81,7 @@ class BoostedClassifier(Detector):
         self._joint_index = np.asarray(self.joints_) - 1
         self._joint_numbers = np.asarray(self.joints_, dtype=float)
         self._time_constants = np.asarray(self.time_constants, dtype=float)
+        step = sample_steps(data, type(self).__name__, "its low-passes need the sample times")
         weight = self._weights(data, sample_weight)
         free = ~truth & (weight > 0)
         if not truth[weight > 0].any() or not free.any():
@@ -92,7 +93,7 @@ class BoostedClassifier(Detector):
         torque = np.abs(data[[f"tau_ext{j}" for j in self.joints_]].to_numpy(dtype=float))
         contact = truth[:, None] & (torque > self.spread_)  # per joint, as eval.scoring.attribution.observable
         joint_weight = weight[:, None] * (contact | ~truth[:, None])  # a collision the joint does not feel: neither
-        x = self._features(data, r)
+        x = self._features(r, step)
         counted = joint_weight.T.ravel() > 0
         if not contact.T.ravel()[counted].any():
             raise ValueError(f"{type(self).__name__}.fit: no joint's external torque exceeds its free spread in the "
@@ -104,7 +105,7 @@ class BoostedClassifier(Detector):
                                               sample_weight=joint_weight.T.ravel()[counted])
         self._trees = _tree_arrays(self.classifier_)
         self.threshold_ = (float(self.threshold) if self.threshold is not None
-                           else float(np.quantile(self._row_scores(x, len(data))[free], self.fit_quantile)))
+                           else float(np.quantile(self._joint_log_odds(x).max(axis=1)[free], self.fit_quantile)))
         self.reset()
         return self
 
@@ -117,9 +118,8 @@ class BoostedClassifier(Detector):
         self._check_fitted()
         self._check_frame(data)
         self._warn_unfitted_joints(data)
-        x = self._features(data, self._arrays(data)["r"])
-        with _one_thread():
-            return self.classifier_.decision_function(x).reshape(len(self.joints_), len(data)).T
+        step = sample_steps(data, type(self).__name__, "its low-passes need the sample times")
+        return self._joint_log_odds(self._features(self._arrays(data)["r"], step))
 
     def reset(self) -> None:
         self._filtered: np.ndarray | None = None  # (time constants, joints)
@@ -137,26 +137,19 @@ class BoostedClassifier(Detector):
         return supervised_sample_score(r, self._filtered, np.exp(-step / self._time_constants), first, self.spread_,
                                        self._joint_numbers, *self._trees)
 
-    def _row_scores(self, x: np.ndarray, rows: int) -> np.ndarray:
-        """The largest joint's score of each of ``rows`` rows from their stacked joint features ``x``."""
+    def _joint_log_odds(self, x: np.ndarray) -> np.ndarray:
+        """Each joint's log-odds (rows x joints) from the joints' stacked features ``x`` (``_features``)."""
         with _one_thread():
-            return self.classifier_.decision_function(x).reshape(len(self.joints_), rows).max(axis=0)
+            return self.classifier_.decision_function(x).reshape(len(self.joints_), -1).T
 
     def _labels(self, data: pd.DataFrame, y: Any) -> np.ndarray:
         if y is None and "in_collision" not in data.columns:
             raise ValueError(f"{type(self).__name__}.fit: it learns from labels: give y or a column in_collision")
-        truth = np.asarray(data["in_collision"] if y is None else y)
-        if truth.ndim != 1 or len(truth) != len(data):
-            raise ValueError(f"{type(self).__name__}.fit: needs one label per row, got shape {truth.shape}")
-        truth = truth.astype(bool)
-        if truth.all() or not truth.any():
-            raise ValueError(f"{type(self).__name__}.fit: the labels hold a single class ({int(truth.sum())} of "
-                             f"{len(truth)} rows in collision); it needs labelled collision and free rows")
-        return truth
+        return collision_labels(f"{type(self).__name__}.fit", data, y, "it needs labelled collision and free rows")
 
     def _weights(self, data: pd.DataFrame, sample_weight: Any) -> np.ndarray:
-        """Each row's duration (``t``; uneven sampling counts as it should) times its ``sample_weight``."""
-        sample_steps(data, type(self).__name__, "its low-passes need the sample times")  # a clear error first
+        """Each row's duration (``t``, checked by the caller; uneven sampling counts as it should) times its
+        ``sample_weight``."""
         weight = sample_durations(data["t"].to_numpy(), data["episode"].to_numpy() if "episode" in data else None)
         if sample_weight is None:
             return weight
@@ -165,11 +158,10 @@ class BoostedClassifier(Detector):
             raise ValueError(f"{type(self).__name__}.fit: sample_weight must hold one finite weight >= 0 per row")
         return weight * factor
 
-    def _features(self, data: pd.DataFrame, r: np.ndarray) -> np.ndarray:
-        """Every joint's features, joint after joint (joints x rows samples): the residual's levels (itself and each
-        low-pass) in units of the joint's free spread, to the sign of the slowest, each minus the next slower, and
-        the joint's number."""
-        step = sample_steps(data, type(self).__name__, "its low-passes need the sample times")
+    def _features(self, r: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """Every joint's features, joint after joint (joints x rows samples), from the residuals ``r`` (rows x joints)
+        and the rows' ``sample_steps``: the residual's levels (itself and each low-pass) in units of the joint's free
+        spread, to the sign of the slowest, each minus the next slower, and the joint's number."""
         levels = np.stack([r, *(low_pass(r, step, tau) for tau in self.time_constants)])  # (levels, rows, joints)
         levels *= _sign(levels[-1]) / self.spread_
         joint = np.broadcast_to(self._joint_numbers, levels.shape[1:])[None]

@@ -26,7 +26,7 @@ from eval import stats
 from eval.bench.rollouts import CacheWarning, ensure_rollouts, load
 from eval.bench.specs import ArmRuns, BenchmarkSpec, Run
 from eval.parallel import parallel_map
-from eval.scoring.evaluation import Evaluation, evaluate
+from eval.scoring.evaluation import Evaluation, evaluate, is_supervised
 from eval.scoring.events import event_stats
 from eval.scoring.fingerprint import detector_classes, scoring_digest
 from gmmcd_env.utils.files import read_checksummed_pickle, write_checksummed_pickle
@@ -187,11 +187,6 @@ def evaluation_key(name: str, detector: object, arm: ArmRuns, paths: dict[Run, P
     return digest.hexdigest()[:24]
 
 
-def is_supervised(detector: object) -> bool:
-    """Whether ``detector`` is of the "supervised" track, which learns from the labelled runs."""
-    return getattr(detector, "track", None) == "supervised"
-
-
 def _read_evaluation(path: Path, name: str) -> Evaluation | None:
     """The cached evaluation of ``name`` at ``path`` (None: not cached). A file that fails its checksum
     (its first 32 bytes: the SHA-256 of the rest) or holds something else is reported and ignored."""
@@ -238,8 +233,7 @@ def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tupl
     evaluations = []
     with MIXTURES.on_disk(mixtures):
         for name, detector, path in detectors:
-            evaluations.append(evaluate(name, detector, fit, test, headline, labelled if is_supervised(detector)
-                                        else None))
+            evaluations.append(evaluate(name, detector, fit, test, headline, labelled))
             if path is not None:
                 _write_evaluation(path, evaluations[-1])
     return evaluations

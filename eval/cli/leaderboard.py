@@ -33,8 +33,6 @@ def leaderboard_command(args: argparse.Namespace) -> int:
         spec = replace(spec, name=f"{spec.name} protocol", env_id=args.env)
     if args.arms is not None:
         spec = spec.with_arms(args.arms)
-    if args.supervised and not spec.labelled_episodes:
-        raise ValueError(f"--supervised: {spec.name} has no labelled runs for the supervised track to learn from")
     detectors = chosen_detectors(args.detector, supervised=args.supervised)
     start = time.perf_counter()
     if args.tier == "all":

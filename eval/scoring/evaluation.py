@@ -86,7 +86,7 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
         model = clone(detector)
     except TypeError:  # not a scikit-learn estimator: a deep copy is the next best fresh start
         model = copy.deepcopy(detector)
-    if getattr(model, "track", None) == "supervised":
+    if is_supervised(model):
         if labelled is None:
             raise ValueError(f"{name} is a supervised detector: it learns from labelled pushed runs, and none were "
                              "given (a benchmark gives them with labelled_episodes > 0)")
@@ -119,6 +119,11 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
                       breakdown(test, alarm, weight, events, "kind") if has_kinds else pd.DataFrame(),
                       breakdown(test, alarm, weight, events, "target") if has_kinds else pd.DataFrame(), quiet,
                       model, joints)
+
+
+def is_supervised(detector: object) -> bool:
+    """Whether ``detector`` is of the "supervised" track, which learns from labelled runs."""
+    return getattr(detector, "track", None) == "supervised"
 
 
 def supervised_training(labelled: pd.DataFrame, fit: pd.DataFrame, headline: str) -> tuple[pd.DataFrame, np.ndarray,
