@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from eval.parallel import parallel_map
+from eval.reaction.aggregates import improvement_probability, interquartile_mean
 from eval.reaction.episodes import run_episode
 from eval.stats import CONFIDENCE, mean_ci
 from gmmcd_env.envs.registration import REACT_ENV_ID
@@ -33,6 +34,7 @@ SUMMARY_METRICS = {"return": "return", "peak_force_n": "peak force (N)", "impuls
                    "recovery_error_rad": "recovery error (rad)"}
 COMPARED = ("return", "peak_force_n", "impulse_ns")  # the interval plot's rows
 RLIABLE_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
 
 
 @dataclass(frozen=True)
@@ -138,19 +140,31 @@ def score_matrix(group: pd.DataFrame, metric: str) -> np.ndarray:
     return matrix.to_numpy(dtype=float)
 
 
+def interval_estimates(scores: dict[str, Any], aggregate: Callable[..., np.ndarray]) -> tuple[dict, dict]:
+    """rliable's point estimates and 95 % stratified-bootstrap CIs of ``aggregate`` on each entry of ``scores``, the
+    same on every run: rliable's bootstraps draw their resamples from numpy's global generator (``np.random.choice``
+    in ``update_indices``; the ``random_state`` it takes reaches only arch's generator, which they never use), so the
+    draws run on that generator seeded with ``BOOTSTRAP_SEED``, and its state is put back afterwards."""
+    from rliable import library
+
+    state = np.random.get_state()  # noqa: NPY002 (rliable draws from the legacy global generator)
+    np.random.seed(BOOTSTRAP_SEED)  # noqa: NPY002
+    try:
+        with warnings.catch_warnings():  # arch's bootstrap warns on resamples with ties
+            warnings.simplefilter("ignore")
+            return library.get_interval_estimates(scores, aggregate, reps=RLIABLE_RESAMPLES,
+                                                  confidence_interval_size=CONFIDENCE)
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+
+
 def iqm_intervals(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
     """Per scenario and policy: the interquartile mean of ``metric`` over training seeds x episodes x arms and its
     95 % stratified-bootstrap CI (rliable)."""
-    from rliable import library, metrics
-
     rows = []
     for scenario, group in frame.groupby("scenario", sort=False):
         scores = {policy: score_matrix(g, metric) for policy, g in group.groupby("policy", sort=False)}
-        with warnings.catch_warnings():  # arch's bootstrap warns on resamples with ties
-            warnings.simplefilter("ignore")
-            point, interval = library.get_interval_estimates(
-                scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=RLIABLE_RESAMPLES,
-                confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
+        point, interval = interval_estimates(scores, lambda x: np.array([interquartile_mean(x)]))
         for policy in scores:
             rows.append({"scenario": scenario, "policy": policy, "metric": metric, "iqm": float(point[policy][0]),
                          "ci_low": float(interval[policy][0, 0]), "ci_high": float(interval[policy][1, 0])})
@@ -160,15 +174,9 @@ def iqm_intervals(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
 def probability_of_improvement(frame: pd.DataFrame, scenario: str, x: str, y: str, metric: str = "return") -> dict:
     """rliable's probability that ``x`` scores higher than ``y`` in ``metric`` (a run of one against a run of the
     other on the same arm, averaged over arms), with its 95 % stratified-bootstrap CI."""
-    from rliable import library, metrics
-
     sub = frame[frame["scenario"] == scenario]
     pair = (score_matrix(sub[sub["policy"] == x], metric), score_matrix(sub[sub["policy"] == y], metric))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        point, interval = library.get_interval_estimates(
-            {"pair": pair}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]), reps=RLIABLE_RESAMPLES,
-            confidence_interval_size=CONFIDENCE, random_state=np.random.RandomState(0))
+    point, interval = interval_estimates({"pair": pair}, lambda a, b: np.array([improvement_probability(a, b)]))
     return {"scenario": scenario, "x": x, "y": y, "metric": metric, "probability": float(point["pair"][0]),
             "ci_low": float(interval["pair"][0, 0]), "ci_high": float(interval["pair"][1, 0])}
 

@@ -21,6 +21,10 @@ from detectors import (
 )
 from tests.detectors.support import LOW_PASSED, MEMORYLESS, NAMES, PAPER, frame_from_infos, synthetic, with_t
 
+# The adapting GMM's online EM written out in Python costs about 1 ms a sample and joint: its reference runs on the
+# first 2.5 s of the test run, which hold its alarm-free updates, alarms and the first push (1.0-3.3 s).
+ADAPTING_REFERENCE_ROWS = 1250
+
 FITTED_ATTRIBUTES = {
     "TR": {"joints_", "threshold_", "scale_"},
     "Nom-f": {"joints_", "threshold_", "scale_"},
@@ -243,7 +247,8 @@ def test_joint_scores_max_is_score(name, fitted, test_data):
     score = det.score_samples(test_data)
     assert per_joint.max(axis=1).tobytes() == score.tobytes()
     if name == "GMM-lp-adapt":  # compiled against numpy's linear algebra: the same to rounding
-        np.testing.assert_allclose(score, score_the_old_way(det, test_data), rtol=1e-9)
+        head = test_data.iloc[:ADAPTING_REFERENCE_ROWS]  # its scores are causal: the head's are the whole run's head
+        np.testing.assert_allclose(score[: len(head)], score_the_old_way(det, head), rtol=1e-9)
     else:
         assert score.tobytes() == score_the_old_way(det, test_data).tobytes()
 

@@ -10,7 +10,15 @@ from pathlib import Path
 
 from eval.compiled_kernels import kernels
 
-COMPILE = "from eval.cli.main import main; raise SystemExit(main(['compile']))"
+# `gmmcd compile`, printing after its summary what happened to each kernel.
+COMPILE = """import json
+import eval.compiled_kernels as module
+from eval.cli.main import main
+outcomes, compile_kernels = {}, module.compile_kernels
+module.compile_kernels = lambda: outcomes.update(compile_kernels()) or outcomes
+code = main(["compile"])
+print(json.dumps(outcomes))
+raise SystemExit(code)"""
 OUTCOMES = "import json; from eval.compiled_kernels import compile_kernels; print(json.dumps(compile_kernels()))"
 
 
@@ -28,14 +36,17 @@ def called_inside_other_kernels(found: dict) -> set[str]:
 
 def test_compile_leaves_every_kernel_cached_and_a_second_process_compiles_nothing():
     """After ``gmmcd compile`` every kernel is indexed in numba's cache, the one the runs use (``make setup`` filled
-    it; the first run here compiles only what an edit made stale): a fresh process running the same code then
-    loads every kernel it calls (numba's cache misses none), and every kernel it does not load runs inside another
-    one (a kernel the compile step never reaches would otherwise sit in the cache from earlier runs unnoticed)."""
+    it): a fresh process running the same code then loads every kernel it calls (numba's cache misses none), and
+    every kernel it does not load runs inside another one (a kernel the compile step never reaches would otherwise
+    sit in the cache from earlier runs unnoticed). The compile run here is that fresh process, unless an edit made a
+    kernel stale: then it compiles it, and a second process must compile nothing."""
     first = subprocess.run([sys.executable, "-c", COMPILE], capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stdout + first.stderr
-    second = subprocess.run([sys.executable, "-c", OUTCOMES], capture_output=True, text=True, timeout=300)
-    assert second.returncode == 0, second.stdout + second.stderr
-    outcomes = json.loads(second.stdout.splitlines()[-1])
+    outcomes = json.loads(first.stdout.splitlines()[-1])
+    if "compiled" in outcomes.values():
+        second = subprocess.run([sys.executable, "-c", OUTCOMES], capture_output=True, text=True, timeout=300)
+        assert second.returncode == 0, second.stdout + second.stderr
+        outcomes = json.loads(second.stdout.splitlines()[-1])
     found = kernels()
     assert sorted(outcomes) == sorted(found)
     assert [name for name, what in outcomes.items() if what == "compiled"] == [], outcomes

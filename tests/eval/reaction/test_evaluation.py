@@ -51,11 +51,13 @@ def test_iqm_intervals_are_rliables_interquartile_mean():
     assert row.ci_low < row.iqm < row.ci_high
 
 
-def test_probability_of_improvement_counts_episodes_won():
+def test_probability_of_improvement_counts_episodes_won(monkeypatch):
     """With one task and every x above every y the probability is 1; with x and y the same values, 0.5."""
     pytest.importorskip("rliable")
+    from eval.reaction import evaluation
     from eval.reaction.evaluation import probability_of_improvement
 
+    monkeypatch.setattr(evaluation, "RLIABLE_RESAMPLES", 100)  # the point estimates are what this test checks
     seeds = np.arange(12)
     rows = [{"scenario": "hand", "policy": "x", "arm_seed": 1, "seed": s, "train_seed": t, "return": 10.0 + s + t}
             for s in seeds for t in (0, 1)]
@@ -65,3 +67,26 @@ def test_probability_of_improvement_counts_episodes_won():
     assert probability_of_improvement(frame, "hand", "x", "y")["probability"] == pytest.approx(1.0)
     same = frame[frame["policy"] == "y"].assign(policy="z")
     assert probability_of_improvement(pd.concat([frame, same]), "hand", "z", "y")["probability"] == pytest.approx(0.5)
+
+
+def test_bootstrap_intervals_are_the_same_on_every_run_and_leave_numpys_generator_alone(monkeypatch):
+    """rliable draws its resamples from numpy's global generator: the CIs must not depend on what ran before, and the
+    caller's draws must not depend on the CIs; another seed gives other CIs (the seed reaches the draws)."""
+    pytest.importorskip("rliable")
+    from eval.reaction import evaluation
+
+    monkeypatch.setattr(evaluation, "RLIABLE_RESAMPLES", 200)
+    rng = np.random.default_rng(0)
+    frame = pd.DataFrame({"scenario": "hand", "policy": np.repeat(["x", "y"], 12), "arm_seed": 1,
+                          "seed": np.tile(np.arange(12), 2), "train_seed": np.nan, "return": rng.normal(size=24)})
+    np.random.seed(1)  # noqa: NPY002
+    untouched = np.random.random()  # noqa: NPY002
+    np.random.seed(1)  # noqa: NPY002
+    first = evaluation.iqm_intervals(frame, "return")
+    assert np.random.random() == untouched  # noqa: NPY002
+    np.random.seed(2)  # noqa: NPY002
+    pd.testing.assert_frame_equal(first, evaluation.iqm_intervals(frame, "return"))
+    assert evaluation.probability_of_improvement(frame, "hand", "x", "y") == \
+        evaluation.probability_of_improvement(frame, "hand", "x", "y")
+    monkeypatch.setattr(evaluation, "BOOTSTRAP_SEED", 1)
+    assert not first[["ci_low", "ci_high"]].equals(evaluation.iqm_intervals(frame, "return")[["ci_low", "ci_high"]])
