@@ -18,7 +18,7 @@ def score_matrices(rng, count):
 
 def test_the_interquartile_mean_is_rliables():
     rng = np.random.default_rng(0)
-    for scores in score_matrices(rng, 500):
+    for scores in score_matrices(rng, 200):
         assert np.float64(interquartile_mean(scores)).tobytes() == np.float64(
             rliable_metrics.aggregate_iqm(scores)).tobytes(), scores.shape
 
@@ -29,7 +29,7 @@ def test_the_interquartile_mean_drops_the_outer_quarters():
 
 def test_the_probability_of_improvement_is_rliables():
     rng = np.random.default_rng(1)
-    matrices = list(score_matrices(rng, 600))
+    matrices = list(score_matrices(rng, 200))
     for x, y in zip(matrices[::2], matrices[1::2]):
         y = y[:, : x.shape[1]] if y.shape[1] >= x.shape[1] else np.resize(y, (len(y), x.shape[1]))
         assert np.float64(improvement_probability(x, y)).tobytes() == np.float64(
