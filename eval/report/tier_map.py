@@ -17,10 +17,12 @@ from eval.report.html_report import image_tag
 from eval.report.outputs import write_outputs
 from eval.report.tables import columns_shown, readable, with_ci
 
+KENDALL_COLUMNS = {"tier_a": "tier A", "tier_b": "tier B", "tau": "Kendall tau", "p_value": "p"}
 
-def cell(mean: float, low: float, high: float, points: bool = False) -> str:
+
+def cell(mean: float, low: float, high: float, points: bool = False, decimals: int = 1) -> str:
     """A figure (a rate, shown in %) with its CI: "54.0 [43.2, 61.4]"; differences signed (``points``)."""
-    fmt = "{:+.1f}" if points else "{:.1f}"
+    fmt = f"{{:{'+' if points else ''}.{decimals}f}}"
     if not np.isfinite(low):
         return fmt.format(100 * mean)
     return f"{fmt.format(100 * mean)} [{fmt.format(100 * low)}, {fmt.format(100 * high)}]"
@@ -42,7 +44,9 @@ def sentences(tiers: TierMap) -> list[str]:
     pair = tiers.pair.set_index("tier") if len(tiers.pair) else pd.DataFrame()
     out = []
     for row in tiers.winners.itertuples():
-        lead = (f"ahead of {row.runner_up} by {cell(-row.mean_diff, -row.ci_high, -row.ci_low)} points"
+        small = abs(100 * row.mean_diff) < 1  # a lead of tenths of a point: one decimal would show "0.1 [0.1, 0.1]"
+        lead = (f"ahead of {row.runner_up} by {cell(-row.mean_diff, -row.ci_high, -row.ci_low, decimals=2 if small else 1)}"
+                " points"
                 + (" (resolved)" if row.resolved else " (not distinguishable)"))
         text = f"**{row.tier}**: {row.best} wins at {100 * row.fp_at_tp90:.1f} % FP at 90 % TP, {lead}"
         if row.tier in pair.index:
@@ -73,7 +77,7 @@ def tier_map_markdown(tiers: TierMap) -> str:
            "tier, not tiers with each other)."] if shares else []),
         *pairs,
         "Kendall tau of the detectors' ranking between tiers:",
-        kendall.rename(columns={"p_value": "p"}).to_markdown(index=False),
+        kendall.rename(columns=KENDALL_COLUMNS).to_markdown(index=False),
         "\n".join(f"- {s}" for s in sentences(tiers)),
     ]) + "\n"
 
@@ -134,7 +138,8 @@ def write_tier_map(results: dict[str, LeaderboardResult], out: str | Path, force
             "<h2>FP at 90 % TP (%) per tier</h2>", headline_table(tiers).to_html(**fmt),
             "<h2>Per tier</h2><ul>" + "".join(f"<li>{html.escape(s).replace('**', '')}</li>" for s in sentences(tiers))
             + "</ul>",
-            "<h2>Kendall tau of the ranking between tiers</h2>", tiers.kendall.to_html(**fmt, float_format="{:.3g}".format),
+            "<h2>Kendall tau of the ranking between tiers</h2>", tiers.kendall.rename(columns=KENDALL_COLUMNS).to_html(
+                **fmt, float_format="{:.3g}".format),
         ]
         for tier, result in results.items():
             table = result.table()

@@ -160,6 +160,18 @@ def test_sentences_and_markdown_say_not_distinguishable_where_the_ci_includes_ze
     assert markdown.count("not distinguishable") == sum(s.count("not distinguishable") for s in said) == 4
 
 
+def test_a_lead_below_a_point_is_shown_to_two_decimals(tiers):
+    """A winner ahead by tenths of a point shows its lead to 0.01 points (to 0.1 its CI read "0.1 [0.1, 0.1]"); a lead
+    of points, to 0.1."""
+    winners = tiers.winners.set_index("tier")
+    shown = {}
+    for tier, text in zip(VALUES, sentences(tiers)):
+        lead = re.search(r"ahead of \S+ by (-?[\d.]+) \[", text).group(1)
+        shown[tier] = len(lead.split(".")[1])
+        assert shown[tier] == (2 if abs(100 * winners.loc[tier, "mean_diff"]) < 1 else 1), text
+    assert set(shown.values()) == {1, 2}  # the design holds both kinds of lead
+
+
 def test_markdown_without_the_gmm_tr_pair():
     """Detectors without the GMM - TR pair: no pair rows, the winners' sentences, and the markdown still written."""
     tiers = tier_map({tier: frame[frame.detector != "GMM"] for tier, frame in per_arm_frames().items()})
@@ -239,6 +251,7 @@ def test_cli_leaderboard_tier_all(tmp_path, capsys, monkeypatch):
     assert "**paper**" in printed and "tier_map.md" in printed
     page = (out / "report.html").read_text()
     assert "href='paper/report.html'" in page and "href='hobby/report.html'" in page
+    assert "<th>Kendall tau</th>" in page and "p_value" not in page and "tier_a" not in page  # no raw column names
 
 
 def test_cli_leaderboard_unknown_tier(tmp_path, capsys):
