@@ -4,7 +4,7 @@
 
 The frame has the shape of the full evaluation's (README, *Measured: baselines and SAC residual agents*): 3
 scenarios, the 6 baselines and one agent of 3 training seeds, arms 1-3, 30 seeds each; ``--quick`` that of
-``evaluate-reaction --quick``: one scenario, 7 policies, one arm, 8 seeds. Random scores (the cost does not depend on
+``evaluate-reaction --quick``: 3 scenarios, 7 policies, one arm, 8 seeds. Random scores (the cost does not depend on
 them), ties included. Each round runs both in turn, in alternating order; the table shows the median over rounds of
 the IQM CIs of the 4 summary metrics and of the probability of improvement, and checks both give the same bits.
 """
@@ -65,7 +65,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    frame = frame_of(1, 1, 8, 1) if args.quick else frame_of(3, 3, 30, 3)
+    frame = frame_of(3, 1, 8, 1) if args.quick else frame_of(3, 3, 30, 3)
     times: dict[str, list[tuple[float, float]]] = {"rliable (scipy)": [], "eval.reaction.aggregates": []}
     results = {}
     for r in range(args.rounds):

@@ -3,7 +3,7 @@
 rliable computes them through scipy (``scipy.stats.trim_mean`` and ``scipy.stats.mannwhitneyu``), whose
 array-API and axis/NaN-policy wrappers cost about 0.4 ms a call here however small the matrix, and the
 stratified bootstrap calls the aggregate once per resample: 2000 resamples x policies x metrics made the CIs
-of ``evaluate-reaction --quick`` about 30 s of its run (``benchmarks/reaction_statistics_speed.py``). These
+of ``evaluate-reaction --quick`` about 90 s of its run, 17 s with these (``benchmarks/reaction_statistics_speed.py``). These
 are the same operations in numpy on the bare arrays; rliable's bootstrap still resamples, and a test
 compares both with rliable's own to the bit.
 """
