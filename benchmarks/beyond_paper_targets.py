@@ -5,7 +5,7 @@
 DIR is what ``gmmcd leaderboard`` wrote (one tier) or ``gmmcd leaderboard --tier all`` (a subdirectory per tier).
 Per tier: the best detector registered before issue 17 (the lowest mean FP at 90 % TP among ``EARLIER``), and for
 each row beyond the paper its paired difference to that detector and to half of it, over arms, with a 95 % bootstrap
-CI (``eval.stats.mean_ci``, as the leaderboard's pairs), and its median delay beside the GMM's + 20 ms, at the
+CI (``eval.bench.tier_map.paired``, as the tier map's pairs), and its median delay beside the GMM's + 20 ms, at the
 headline's 90 % TP and at 5 % FP (where the GMM's threshold is no longer in its noise).
 """
 
@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from eval.bench.tier_map import paired
 from eval.stats import mean_ci
 
 EARLIER = ("TR", "Nom-f", "ID-f", "GMM", "GMM-bic", "GMM-cv", "TR-lp", "ID-f-lp", "GMM-lp")  # before issue 17
@@ -34,9 +35,9 @@ def tier_rows(tier: str, directory: Path) -> list[dict]:
     best = fp[[d for d in EARLIER if d in fp]].mean().idxmin()
     rows = []
     for name in (d for d in NEW if d in fp):
-        diff, half = fp[name] - fp[best], fp[name] - fp[best] / 2
-        d, d_low, d_high = mean_ci(diff.to_numpy())
-        h, h_low, h_high = mean_ci(half.to_numpy())
+        versus = paired(per_arm, name, best)
+        d, d_low, d_high = versus["mean_diff"], versus["ci_low"], versus["ci_high"]
+        h, h_low, h_high = mean_ci((fp[name] - fp[best] / 2).to_numpy())  # paired's difference, to half of best
         rows.append({"tier": tier, "arms": len(fp), "row": name, "FP %": 100 * fp[name].mean(), "best earlier": best,
                      "its FP %": 100 * fp[best].mean(),
                      "row - best (points)": f"{100 * d:+.2f} [{100 * d_low:+.2f}, {100 * d_high:+.2f}]",

@@ -35,14 +35,12 @@ def test_a_benchmark_without_labelled_runs_refuses_a_supervised_row(tmp_path):
 def test_a_supervised_row_learns_from_the_labelled_runs(labelled_cache):
     """GB-sup's row is in the supervised track and was fitted on the labelled run (not the test run), and only its
     key holds the labelled run: TR's key is the one of the benchmark without labelled runs."""
-    spec = TINY_LABELLED
-    cache = labelled_cache
-    result = run_leaderboard(spec, [load_detector("GB-sup")], cache=cache, jobs=1, progress=False)
+    result = run_leaderboard(TINY_LABELLED, [load_detector("GB-sup")], cache=labelled_cache, jobs=1, progress=False)
     table = result.table().set_index("detector")
     assert table.loc["GB-sup", "track"] == "supervised"
     assert 0.5 < table.loc["GB-sup", "auc"] <= 1.0
-    arm = spec.arms()[0]
-    paths = ensure_rollouts([*arm.fit, *arm.test, *arm.labelled], cache, jobs=1)
+    arm = TINY_LABELLED.arms()[0]
+    paths = ensure_rollouts([*arm.fit, *arm.test, *arm.labelled], labelled_cache, jobs=1)
     test, labelled = load(arm.test, paths), load(arm.labelled, paths)
     model = result.evaluations[("GB-sup", 0)].model
     spread = {name: frame.loc[~frame["in_collision"], "r1"].std(ddof=0) for name, frame in

@@ -29,9 +29,11 @@ def test_the_interquartile_mean_drops_the_outer_quarters():
 
 def test_the_probability_of_improvement_is_rliables():
     rng = np.random.default_rng(1)
-    matrices = list(score_matrices(rng, 200))
-    for x, y in zip(matrices[::2], matrices[1::2]):
-        y = y[:, : x.shape[1]] if y.shape[1] >= x.shape[1] else np.resize(y, (len(y), x.shape[1]))
+    for i in range(100):
+        tasks = rng.integers(1, 4)
+        x, y = (rng.normal(size=(rng.integers(1, 40), tasks)) for _ in range(2))
+        if i % 2:  # ties, within each policy's runs and between the two
+            x, y = np.round(x, 1), np.round(y, 1)
         assert np.float64(improvement_probability(x, y)).tobytes() == np.float64(
             rliable_metrics.probability_of_improvement(x, y)).tobytes()
 
