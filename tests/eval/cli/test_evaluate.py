@@ -10,16 +10,18 @@ from detectors import REGISTRY
 from eval.cli.main import main
 
 
-def test_cli_evaluate(log, tmp_path, capsys):
-    """`gmmcd evaluate` fits on the selected rows, prints the table of every registered detector and writes the CSV."""
-    out = tmp_path / "out"
-    assert main(["evaluate", "--data", str(log), "--fit", "episode == 0", "--out", str(out)]) == 0
+def test_cli_evaluate(log, capsys):
+    """`gmmcd evaluate` fits on the selected rows and prints the table of every registered detector, each with an FP
+    rate in [0, 100] %. (Without --out, so that no figure of 14 detectors is drawn: what --out writes is
+    test_cli_evaluate_csv's.)"""
+    assert main(["evaluate", "--data", str(log), "--fit", "episode == 0"]) == 0
     printed = capsys.readouterr().out
-    for name in REGISTRY:
-        assert re.search(rf"\|\s*{re.escape(name)}\s*\|", printed), name
-    csv = pd.read_csv(out / "leaderboard.csv")
-    assert sorted(csv.detector) == sorted(REGISTRY)
-    assert csv.fp_at_tp90.between(0, 1).all()
+    header = next(line for line in printed.splitlines() if line.startswith("| detector"))
+    column = [c.strip() for c in header.strip("|").split("|")].index("FP@TP90 %")
+    rows = {cells[0]: cells for line in printed.splitlines() if line.startswith("| ") and line != header
+            for cells in [[c.strip() for c in line.strip("|").split("|")]]}
+    assert sorted(rows) == sorted(REGISTRY)
+    assert all(0.0 <= float(cells[column]) <= 100.0 for cells in rows.values())
 
 
 @pytest.mark.parametrize("fit, match", [("episode == 5", "selects 0 of"), ("episode >= 0", r"selects (\d+) of \1 "),

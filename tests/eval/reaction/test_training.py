@@ -83,8 +83,9 @@ def test_the_critic_burn_in_leaves_the_actor_as_initialised(tmp_path):
     from eval.reaction.training import Agent, TrainingConfig, train
     from gmmcd_env.policies.reaction import BASELINES
 
-    config = TrainingConfig("sac", 400, 0, "hand", env={"trigger": "truth"}, residual="admittance",
-                            curve_seeds=(5000,), curve_every=400, critic_burn_in=400)
+    # 200 steps: SAC's 100 warm-up steps, then 100 updates of the critic alone
+    config = TrainingConfig("sac", 200, 0, "hand", env={"trigger": "truth"}, residual="admittance",
+                            curve_seeds=(5000,), curve_every=200, critic_burn_in=200)
     train(config, tmp_path / "agent", progress=False)
     agent_env, base_env = make_react(reaction="hand"), make_react(reaction="hand")
     agent, base = Agent(tmp_path / "agent", agent_env), BASELINES["admittance"](base_env)
