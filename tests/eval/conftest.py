@@ -46,9 +46,10 @@ def frames(result, cache):
 
 
 @pytest.fixture(scope="session")
-def log(tmp_path_factory):
-    """A recorded log: a collision-free excitation episode 0, then a pushed test episode 1."""
-    fit = collect(episodes=1, seed=0, trajectory="excitation", pushes=False, episode_seconds=4)
+def log(tmp_path_factory, excitation_8s):
+    """A recorded log: a collision-free excitation episode 0 (the detector tests' fitting data, so that on their
+    worker the mixtures fitted on it are the cache's), then a pushed test episode 1."""
+    fit = excitation_8s
     test = collect(episodes=1, seed=7, episode_seconds=12).assign(episode=1)
     assert not fit.in_collision.any() and test.in_collision.any() and not test.in_collision.all()
     path = tmp_path_factory.mktemp("log") / "log.parquet"

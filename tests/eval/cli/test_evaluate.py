@@ -10,6 +10,7 @@ from detectors import REGISTRY
 from eval.cli.main import main
 
 
+@pytest.mark.xdist_group("fitted")  # on the worker of tests/detectors' `fitted`: its mixtures are this log's fits
 def test_cli_evaluate(log, capsys):
     """`gmmcd evaluate` fits on the selected rows and prints the table of every registered detector, each with an FP
     rate in [0, 100] %. (Without --out, so that no figure of 14 detectors is drawn: what --out writes is
