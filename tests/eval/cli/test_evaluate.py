@@ -10,19 +10,22 @@ from detectors import REGISTRY
 from eval.cli.main import main
 
 
+def cells(line: str) -> list[str]:
+    """The cells of a row of a printed Markdown table."""
+    return [cell.strip() for cell in line.strip("|").split("|")]
+
+
 @pytest.mark.xdist_group("fitted")  # on the worker of tests/detectors' `fitted`: its mixtures are this log's fits
 def test_cli_evaluate(log, capsys):
     """`gmmcd evaluate` fits on the selected rows and prints the table of every registered detector, each with an FP
     rate in [0, 100] %. (Without --out, so that no figure of 14 detectors is drawn: what --out writes is
     test_cli_evaluate_csv's.)"""
     assert main(["evaluate", "--data", str(log), "--fit", "episode == 0"]) == 0
-    printed = capsys.readouterr().out
-    header = next(line for line in printed.splitlines() if line.startswith("| detector"))
-    column = [c.strip() for c in header.strip("|").split("|")].index("FP@TP90 %")
-    rows = {cells[0]: cells for line in printed.splitlines() if line.startswith("| ") and line != header
-            for cells in [[c.strip() for c in line.strip("|").split("|")]]}
-    assert sorted(rows) == sorted(REGISTRY)
-    assert all(0.0 <= float(cells[column]) <= 100.0 for cells in rows.values())
+    lines = [cells(line) for line in capsys.readouterr().out.splitlines() if line.startswith("| ")]  # no ruler
+    header, rows = lines[0], {row[0]: row for row in lines[1:]}
+    column = header.index("FP@TP90 %")
+    assert header[0] == "detector" and sorted(rows) == sorted(REGISTRY)
+    assert all(0.0 <= float(row[column]) <= 100.0 for row in rows.values())
 
 
 @pytest.mark.parametrize("fit, match", [("episode == 5", "selects 0 of"), ("episode >= 0", r"selects (\d+) of \1 "),
