@@ -44,10 +44,10 @@ from sklearn.base import clone
 from detectors import FastRelease, FreeDecayLowPassedGMM, FreeDecayRelease, GMMDetector, LowPassedGMM
 from detectors.base import Detector, sample_steps
 from detectors.smoothed import LowPassed
-from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.rollouts import ensure_rollouts
 from eval.bench.specs import ArmRuns, tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import print_over_arms, tuning_parser
+from eval.cli.common import candidate_rows, print_over_arms, tuning_parser
 from eval.parallel import parallel_map
 
 
@@ -148,17 +148,7 @@ def hmm_candidates(kind: str = "fast") -> dict[str, Detector]:
 
 def arm_rows(arm: ArmRuns, paths: dict, headline: str, kind: str) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
-    from eval.scoring.evaluation import evaluate
-
-    fit, test = load(arm.fit, paths), load(arm.test, paths)
-    rows = []
-    for name, detector in hmm_candidates(kind).items():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            evaluation = evaluate(name, detector, fit, test, headline)
-        rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
-                     "median delay ms": evaluation.summary["median_delay_ms"]})
-    return rows
+    return candidate_rows(arm, paths, headline, hmm_candidates(kind))
 
 
 def main() -> None:

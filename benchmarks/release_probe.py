@@ -34,8 +34,6 @@ beside the test with a first window of 6 or 4 ms before the 10, 20 and 40 ms one
 
 from __future__ import annotations
 
-import warnings
-
 import pandas as pd
 from fp_after_push import Lead  # this script's directory is on the path
 
@@ -51,12 +49,11 @@ from detectors import (
     TotalResidual,
 )
 from detectors.base import Detector
-from eval.bench.rollouts import ensure_rollouts, load
+from eval.bench.rollouts import ensure_rollouts
 from eval.bench.specs import ArmRuns, tuning_spec
 from eval.cache_dirs import rollout_cache
-from eval.cli.common import print_over_arms, tuning_parser
+from eval.cli.common import candidate_rows, print_over_arms, tuning_parser
 from eval.parallel import parallel_map
-from eval.scoring.evaluation import evaluate
 from gmmcd_env.control.observer import DEFAULT_GAIN
 
 SLOW, FAST = (0.05, 0.1), (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03)  # s
@@ -137,17 +134,9 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
 def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False,
              step: bool = False, zero: bool = False, short: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
-    fit, test = load(arm.fit, paths), load(arm.test, paths)
-    rows = []
     chosen = (short_window_candidates() if short else zero_candidates() if zero else step_candidates() if step
               else decay_candidates() if decay else candidates(lead))
-    for name, detector in chosen.items():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            evaluation = evaluate(name, detector, fit, test, headline)
-        rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
-                     "median delay ms": evaluation.summary["median_delay_ms"]})
-    return rows
+    return candidate_rows(arm, paths, headline, chosen)
 
 
 def main() -> None:

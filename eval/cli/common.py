@@ -189,6 +189,25 @@ def tuning_parser(description: str) -> argparse.ArgumentParser:
     return parser
 
 
+def candidate_rows(arm: Any, paths: dict, headline: str, candidates: dict[str, Any]) -> list[dict]:
+    """Each of ``candidates`` (name: detector) fitted and scored on one tuning arm (an ``ArmRuns`` whose rollouts
+    ``paths`` holds): its FP at 90 % TP (%) and median delay, as rows for ``print_over_arms`` (a worker's task)."""
+    import warnings
+
+    from eval.bench.rollouts import load
+    from eval.scoring.evaluation import evaluate
+
+    fit, test = load(arm.fit, paths), load(arm.test, paths)
+    rows = []
+    for name, detector in candidates.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            evaluation = evaluate(name, detector, fit, test, headline)
+        rows.append({"arm": arm.arm_seed, "detector": name, "FP@TP90 %": 100 * evaluation.summary["fp_at_tp90"],
+                     "median delay ms": evaluation.summary["median_delay_ms"]})
+    return rows
+
+
 def print_over_arms(table: pd.DataFrame, caption: str, digits: int = 2) -> None:
     """A tuning-arm script's report of ``table`` (one row per arm and detector, columns ``arm``,
     ``detector``, ``FP@TP90 %`` and more): each column's mean over arms, then FP@TP90 per arm, detectors in the
