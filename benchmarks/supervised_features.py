@@ -12,6 +12,12 @@ pushes, the observable headline) on as-built tuning arms that bench-v2 never run
   spread and to the sign of its 50 ms level, without the joint's number, with it (registered), and with it and the
   joint's velocity (to the same sign);
 beside GMM-lp and GMM-lp-decay on the same arms.
+
+These designs were chosen learning from the labelled runs alone, as GB-sup's first version did. With ``--free`` it
+runs instead, from 3 labelled minutes on tuning arms 900-915, the registered design learnt from the labelled runs
+alone and from them and the fitting runs' collision-free motion (3 x 40 s of excitation more of the free class; on
+bench-v2's arms 8 and 28 the first version's false positives lay in free motion that the labelled runs' free time
+did not show), with GMM-lp and GMM-lp-decay. The second is registered.
 """
 
 from __future__ import annotations
@@ -55,7 +61,7 @@ class AllJoints:
         return np.column_stack(parts)
 
     def fp_at_tp90(self, labelled: pd.DataFrame, fit: pd.DataFrame, test: pd.DataFrame) -> float:
-        data, positive, weight = supervised_training(labelled, fit, "observable")
+        data, positive, weight = supervised_training(labelled, fit, "observable", with_fitting_runs=False)
         weight = weight * sample_durations(data["t"].to_numpy(), data["episode"].to_numpy())
         model = HistGradientBoostingClassifier(random_state=0).fit(self.features(data), positive, sample_weight=weight)
         return _scored(model.decision_function(self.features(test)), fit, test)
@@ -82,6 +88,25 @@ class Pooled(BoostedClassifier):
         return x
 
 
+def design_rows(labelled: pd.DataFrame, fit: pd.DataFrame, test: pd.DataFrame) -> dict[str, float]:
+    """The designs' figures on one arm (the module docstring's list)."""
+    row = {"all joints, with qd": AllJoints(velocities=True).fp_at_tp90(labelled, fit, test),
+           "all joints, no qd": AllJoints(velocities=False).fp_at_tp90(labelled, fit, test)}
+    for variant in ("no joint number", "registered", "with qd"):
+        model = Pooled(variant).fit(*supervised_training(labelled, fit, "observable", with_fitting_runs=False))
+        row[f"pooled, {variant}"] = _scored(model.score_samples(test), fit, test)
+    return row
+
+
+def free_rows(labelled: pd.DataFrame, fit: pd.DataFrame, test: pd.DataFrame) -> dict[str, float]:
+    """``--free``'s figures on one arm: the registered design learnt from the labelled runs alone and with the
+    fitting runs (registered)."""
+    alone = BoostedClassifier().fit(*supervised_training(labelled, fit, "observable", with_fitting_runs=False))
+    registered = BoostedClassifier().fit(*supervised_training(labelled, fit, "observable"))
+    return {"labelled runs alone": _scored(alone.score_samples(test), fit, test),
+            "with the fitting runs (registered)": _scored(registered.score_samples(test), fit, test)}
+
+
 def _scored(score: np.ndarray, fit: pd.DataFrame, test: pd.DataFrame) -> float:
     positive = observable(test, fit)
     counted = positive | ~test["in_collision"].to_numpy(bool)
@@ -93,8 +118,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", type=seed_list, default=(900, 901), metavar="A-B")
     parser.add_argument("--jobs", type=int, default=0)
+    parser.add_argument("--free", action="store_true", help="instead, the registered design with the fitting runs")
     args = parser.parse_args()
-    specs = {n: replace(tuning_spec(tuple(args.arms)), labelled_episodes=n) for n in LABELLED_EPISODES}
+    specs = {n: replace(tuning_spec(tuple(args.arms)), labelled_episodes=n)
+             for n in ((3,) if args.free else LABELLED_EPISODES)}
     runs = {run for spec in specs.values() for arm in spec.arms() for run in (*arm.fit, *arm.test, *arm.labelled)}
     paths = ensure_rollouts(sorted(runs, key=repr), rollout_cache(), args.jobs)
     rows = []
@@ -106,11 +133,7 @@ def main() -> None:
                 warnings.simplefilter("ignore")
                 for name in ("GMM-lp", "GMM-lp-decay"):
                     row[name] = evaluate(name, REGISTRY[name](), fit, test, "observable").summary["fp_at_tp90"]
-                row["all joints, with qd"] = AllJoints(velocities=True).fp_at_tp90(labelled, fit, test)
-                row["all joints, no qd"] = AllJoints(velocities=False).fp_at_tp90(labelled, fit, test)
-                for variant in ("no joint number", "registered", "with qd"):
-                    model = Pooled(variant).fit(*supervised_training(labelled, fit, "observable"))
-                    row[f"pooled, {variant}"] = _scored(model.score_samples(test), fit, test)
+                row.update((free_rows if args.free else design_rows)(labelled, fit, test))
             rows.append(row)
             print({k: (round(100 * v, 2) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
     table = pd.DataFrame(rows)
@@ -118,6 +141,8 @@ def main() -> None:
     table[rates] = (100 * table[rates]).round(2)
     print("\nFP at 90 % TP (%), observable collision time, per tuning arm:\n")
     print(table.to_markdown(index=False))
+    print("\nmean over arms:\n")
+    print(table.drop(columns="arm").groupby("labelled minutes").mean().round(2).to_markdown())
 
 
 if __name__ == "__main__":

@@ -9,9 +9,12 @@ the joint's free spread and turned to the sign of its 50 ms level, and the joint
 every joint, learnt from all joints' samples: a joint is in contact where the row is labelled a collision and the
 joint's true external torque exceeds its free spread (the benchmark's rule of observable collision time, per joint).
 Pooled so, a push on one joint teaches every joint, and the joint's number lets the trees keep what differs
-between joints. It is trained on labelled pushed runs of the arm whose seeds no test run uses; its score is the
-log-odds of a contact. Chosen on tuning arms 900 and 901 (``benchmarks/supervised_features.py``, FP at 90 % TP from
-one labelled minute and from three; GMM-lp 0.93 and 0.78 %, GMM-lp-decay 0.41 and 0.23 %): one classifier on every
+between joints. It is trained on labelled pushed runs of the arm whose seeds no test run uses and, as free motion, on
+the arm's collision-free fitting runs, which every row is fitted on (``eval.scoring.evaluation.supervised_training``:
+on tuning arms 900-915, 0.53 % FP at 90 % TP against 0.68 % from the labelled runs alone, whose free time missed
+free motion the test runs held); its score is the log-odds of a contact. The design was chosen learning from the
+labelled runs alone, on tuning arms 900 and 901 (``benchmarks/supervised_features.py``, FP at 90 % TP from one
+labelled minute and from three; GMM-lp 0.93 and 0.78 %, GMM-lp-decay 0.41 and 0.23 %): one classifier on every
 joint's signals at once 2.22 and 15.9 %, 1.06 and 1.25 % with the joint velocities (the trees learnt where in the
 motion the labelled pushes came), 2.05 and 15.2 %, 1.01 and 1.45 % without; pooled over joints without the joint's
 number 15.5 and 13.7 %, 19.6 and 15.6 % (the wrist joints' free tails then score above the others'); with it 0.77

@@ -126,21 +126,31 @@ def is_supervised(detector: object) -> bool:
     return getattr(detector, "track", None) == "supervised"
 
 
-def supervised_training(labelled: pd.DataFrame, fit: pd.DataFrame, headline: str) -> tuple[pd.DataFrame, np.ndarray,
-                                                                                          np.ndarray]:
+def supervised_training(labelled: pd.DataFrame, fit: pd.DataFrame, headline: str, with_fitting_runs: bool = True
+                        ) -> tuple[pd.DataFrame, np.ndarray, np.ndarray]:
     """(data, labels, sample weights) a supervised detector learns from: the ``labelled`` pushed runs, each row
     labelled with the headline's positive class, so that it learns what it is scored on; with the observable headline
     (judged against the ``fit`` runs' residual spread), unobservable collision rows are in neither class (weight 0)
-    but stay in the data, whose filters need every sample."""
+    but stay in the data, whose filters need every sample. With ``with_fitting_runs`` the collision-free ``fit`` runs
+    follow, every row free, as episodes of their own: free motion that the labelled runs' free time may not show
+    (where GB-sup's first version, learnt from the labelled runs alone, had most of its false positives)."""
     check_test_data(labelled)
     truth = labelled["in_collision"].to_numpy(bool)
     if headline == "all":
-        return labelled, truth, np.ones(len(labelled))
-    positive = observable(labelled, fit)
-    if positive is None or not positive.any():
-        raise ValueError("headline 'observable': the labelled runs need tau_ext{i} columns and some observable "
-                         "collision time")
-    return labelled, positive, (positive | ~truth).astype(float)
+        positive, weight = truth, np.ones(len(labelled))
+    else:
+        positive = observable(labelled, fit)
+        if positive is None or not positive.any():
+            raise ValueError("headline 'observable': the labelled runs need tau_ext{i} columns and some observable "
+                             "collision time")
+        weight = (positive | ~truth).astype(float)
+    if not with_fitting_runs:
+        return labelled, positive, weight
+    episodes = labelled["episode"] if "episode" in labelled.columns else pd.Series(0, index=labelled.index)
+    free = fit.assign(episode=(fit["episode"] if "episode" in fit.columns else 0) + int(episodes.max()) + 1,
+                      in_collision=False)
+    data = pd.concat([labelled.assign(episode=episodes), free], ignore_index=True)
+    return data, np.r_[positive, np.zeros(len(free), bool)], np.r_[weight, np.ones(len(free))]
 
 
 def _joint_scores(model, test: pd.DataFrame) -> np.ndarray | None:

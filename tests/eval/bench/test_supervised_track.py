@@ -3,6 +3,7 @@
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from detectors import load_detector
@@ -41,12 +42,12 @@ def test_a_supervised_row_learns_from_the_labelled_runs(labelled_cache):
     assert 0.5 < table.loc["GB-sup", "auc"] <= 1.0
     arm = TINY_LABELLED.arms()[0]
     paths = ensure_rollouts([*arm.fit, *arm.test, *arm.labelled], labelled_cache, jobs=1)
-    test, labelled = load(arm.test, paths), load(arm.labelled, paths)
+    fit, test, labelled = load(arm.fit, paths), load(arm.test, paths), load(arm.labelled, paths)
     model = result.evaluations[("GB-sup", 0)].model
-    spread = {name: frame.loc[~frame["in_collision"], "r1"].std(ddof=0) for name, frame in
-              (("labelled", labelled), ("test", test))}
-    assert model.spread_[0] == pytest.approx(spread["labelled"], rel=1e-12)
-    assert model.spread_[0] != pytest.approx(spread["test"], rel=1e-3)
+    free = {name: frame.loc[~frame["in_collision"], "r1"] for name, frame in
+            (("labelled", labelled), ("test", test), ("fit", fit))}
+    assert model.spread_[0] == pytest.approx(pd.concat([free["labelled"], free["fit"]]).std(ddof=0), rel=1e-12)
+    assert model.spread_[0] != pytest.approx(pd.concat([free["test"], free["fit"]]).std(ddof=0), rel=1e-3)
     _, tr = load_detector("TR")
     assert evaluation_key("TR", tr, arm, paths, "observable") == evaluation_key("TR", tr, TINY.arms()[0], paths,
                                                                                "observable")
@@ -59,13 +60,33 @@ def test_a_supervised_row_learns_from_the_labelled_runs(labelled_cache):
 def test_the_training_labels_are_the_headlines_classes(frames):
     """With the observable headline, unobservable collision rows weigh 0; with the paper's, every row counts."""
     fit, test = frames
-    data, positive, weight = supervised_training(test, fit, "observable")
+    data, positive, weight = supervised_training(test, fit, "observable", with_fitting_runs=False)
     truth = test["in_collision"].to_numpy(bool)
     assert data is test and (positive <= truth).all() and positive.any() and (positive < truth).any()
     np.testing.assert_array_equal(weight, (positive | ~truth).astype(float))
-    _, labels, every = supervised_training(test, fit, "all")
+    _, labels, every = supervised_training(test, fit, "all", with_fitting_runs=False)
     np.testing.assert_array_equal(labels, truth)
     assert (every == 1).all()
+
+
+@pytest.mark.parametrize("headline", ["observable", "all"])
+def test_the_fitting_runs_follow_the_labelled_runs_as_free_episodes_of_their_own(frames, headline):
+    """By default the collision-free fitting runs join the training data after the labelled runs, every row free and
+    counted, in episodes no labelled row has (so that the features' filters restart there), their signals as they
+    were; the labelled rows keep their labels and weights."""
+    fit, test = frames
+    data, positive, weight = supervised_training(test, fit, headline)
+    alone = supervised_training(test, fit, headline, with_fitting_runs=False)
+    n = len(test)
+    assert len(data) == len(positive) == len(weight) == n + len(fit)
+    np.testing.assert_array_equal(positive[:n], alone[1])
+    np.testing.assert_array_equal(weight[:n], alone[2])
+    assert not positive[n:].any() and (weight[n:] == 1).all() and not data["in_collision"].iloc[n:].any()
+    assert not set(data["episode"].iloc[n:]) & set(data["episode"].iloc[:n])
+    assert data["episode"].iloc[n:].nunique() == fit["episode"].nunique()
+    columns = ["t", "r1", "qd1"]
+    np.testing.assert_array_equal(data[columns].iloc[n:].to_numpy(), fit[columns].to_numpy())
+    np.testing.assert_array_equal(data[columns].iloc[:n].to_numpy(), test[columns].to_numpy())
 
 
 def test_evaluate_needs_labelled_runs_for_a_supervised_detector(frames):
