@@ -1,7 +1,8 @@
-"""Does a residual SAC lose to its base because it explores too widely? A probe with small, fixed exploration.
+"""Why does a residual SAC lose to its base? Probes: small, fixed exploration; the base's state in the observation.
 
     python benchmarks/residual_exploration_probe.py [--scenario hand] [--residual admittance] [--out DIR]
         [--timesteps 40000] [--critic-burn-in 10000] [--log-std -2] [--ent-coef 0.001]
+        [--registered-exploration] [--base-state]
 
 The registered recipe (``gmmcd train-reaction --residual BASE``) zeroes the correction's mean at the start, so the
 untrained agent acts as its base, but SAC's log standard deviation starts as initialised (about 1 before the tanh)
@@ -11,6 +12,12 @@ full scale (45 deg/s) off the base's, and the critic learns returns under that n
 (pre-tanh std e^-2 = 0.14 by default, about 6 deg/s) and a fixed entropy coefficient ``--ent-coef``, and prints the
 learning curve (mean return on the held-out curve seeds 5000-5007 of arm 0, beside the base's). A probe: nothing in
 the package changes.
+
+``--base-state`` adds to what the agent sees the base's own state, which the registered residual's observation
+lacks: its phase (react, return, track, one-hot) and the external-torque estimate its rules read (the residual
+low-passed at 50 ms, Nm). Without it the critic's problem is not Markov: the same observation and base action can
+come before a return or before more yielding. With ``--registered-exploration`` the exploration is the registered
+recipe's (only ``--base-state`` differs from it then).
 
 2026-12-22, 40k steps, burn-in 10k, two runs sharing 2 cores (13 min each): hand on ``admittance`` -2.76 (the base)
 to -3.54, -3.09 and -3.13 at 20k, 30k and 40k steps; obstacle on ``stop`` -3.76 to -3.97, -3.88 and -4.24. The
@@ -23,10 +30,48 @@ import argparse
 import functools
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+from gymnasium import spaces
 
 from eval.reaction import training
 from eval.reaction.training import TrainingConfig, train
+from gmmcd_env.policies import residual
+
+PHASES = ("react", "return", "track")
+
+
+def observe_base_state() -> None:
+    """Patch the residual's observation to end with its base's phase and estimate (the ``--base-state`` probe): each
+    base made records itself when it acts, and the observation built right after reads that base's state."""
+    make_base, augmented, wrapper_init = residual.make_base, residual.augmented_observation, residual.ResidualReaction.__init__
+    acting: list = [None]
+
+    def recording_base(env, base):
+        policy = make_base(env, base)
+        predict = policy.predict
+
+        def recorded(*args, **kwargs):
+            acting[0] = policy
+            return predict(*args, **kwargs)
+
+        policy.predict = recorded
+        return policy
+
+    def with_state(observation, base_action):
+        policy = acting[0]
+        phase = np.array([policy.phase == p for p in PHASES], dtype=np.float32)
+        return np.concatenate([augmented(observation, base_action), phase, policy.estimate]).astype(np.float32)
+
+    def wider(self, env, base, scale=residual.RESIDUAL_SCALE):
+        wrapper_init(self, env, base, scale)
+        extra = len(PHASES) + len(self.base.estimate)
+        box = self.observation_space
+        self.observation_space = spaces.Box(np.r_[box.low, np.full(extra, -np.inf)].astype(np.float32),
+                                            np.r_[box.high, np.full(extra, np.inf)].astype(np.float32))
+
+    residual.make_base, residual.augmented_observation, residual.ResidualReaction.__init__ = (recording_base, with_state,
+                                                                                               wider)
 
 
 def main() -> None:
@@ -37,9 +82,14 @@ def main() -> None:
     parser.add_argument("--critic-burn-in", type=int, default=10_000)
     parser.add_argument("--log-std", type=float, default=-2.0, help="the actor's constant initial log std")
     parser.add_argument("--ent-coef", type=float, default=0.001, help="SAC's fixed entropy coefficient")
+    parser.add_argument("--registered-exploration", action="store_true", help="keep the registered recipe's")
+    parser.add_argument("--base-state", action="store_true", help="the base's phase and estimate in the observation")
     parser.add_argument("--out", type=Path, default=Path("out/residual-exploration"))
     args = parser.parse_args()
     import torch
+
+    if args.base_state:
+        observe_base_state()
 
     build_model, algorithm = training._build_model, training._algorithm
 
@@ -50,11 +100,11 @@ def main() -> None:
             model.actor.log_std.bias.fill_(args.log_std)
         return model
 
-    # the registered recipe's model with two settings changed, without a training option for a probe
-    training._build_model = quiet_model
-    training._algorithm = lambda name: functools.partial(algorithm(name), ent_coef=args.ent_coef)
+    if not args.registered_exploration:  # the registered recipe's model with two settings changed
+        training._build_model = quiet_model
+        training._algorithm = lambda name: functools.partial(algorithm(name), ent_coef=args.ent_coef)
     torch.set_num_threads(1)
-    out = args.out / f"{args.scenario}-{args.residual}"
+    out = args.out / f"{args.scenario}-{args.residual}{'-state' if args.base_state else ''}"
     train(TrainingConfig(timesteps=args.timesteps, scenario=args.scenario, residual=args.residual,
                          critic_burn_in=args.critic_burn_in, env={"arm_seed": 0}), out, progress=False)
     curve = pd.read_csv(out / "learning_curve.csv")
