@@ -22,6 +22,10 @@ recipe's (only ``--base-state`` differs from it then).
 2026-12-22, 40k steps, burn-in 10k, two runs sharing 2 cores (13 min each): hand on ``admittance`` -2.76 (the base)
 to -3.54, -3.09 and -3.13 at 20k, 30k and 40k steps; obstacle on ``stop`` -3.76 to -3.97, -3.88 and -4.24. The
 agents fall below their bases after the burn-in as the registered recipe's do, so wide exploration is not why.
+With ``--registered-exploration --base-state``, four runs sharing 2 cores (about 45 min each): hand -3.12, -2.83,
+-2.94 and obstacle -3.89, -3.88, -4.39 at 20k, 30k and 40k steps, against the registered recipe's run beside them
+(``--registered-exploration``) at -2.89, -3.05, -2.98 and -4.75, -4.27, -4.32: still below the bases, so the
+missing state is not why either (one training seed each; the curve's 8 episodes do not separate the two).
 """
 
 from __future__ import annotations
