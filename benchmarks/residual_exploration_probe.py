@@ -108,7 +108,9 @@ def main() -> None:
         training._build_model = quiet_model
         training._algorithm = lambda name: functools.partial(algorithm(name), ent_coef=args.ent_coef)
     torch.set_num_threads(1)
-    out = args.out / f"{args.scenario}-{args.residual}{'-state' if args.base_state else ''}"
+    # one directory per variant, so that runs of several variants under one --out keep each its own curve
+    variant = ("-registered" if args.registered_exploration else "-quiet") + ("-state" if args.base_state else "")
+    out = args.out / f"{args.scenario}-{args.residual}{variant}"
     train(TrainingConfig(timesteps=args.timesteps, scenario=args.scenario, residual=args.residual,
                          critic_burn_in=args.critic_burn_in, env={"arm_seed": 0}), out, progress=False)
     curve = pd.read_csv(out / "learning_curve.csv")
