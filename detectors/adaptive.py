@@ -76,10 +76,13 @@ class AdaptiveGMM(GMMDetector):
         self._check_fitted()
         x = self._arrays(data)
         steps = sample_steps(data, type(self).__name__, "it adapts at the pace of time")
-        out = np.empty_like(x["qd"])
+        # C order, as the online update passes: one compiled signature (an episode's rows of a frame in numpy's F
+        # order would otherwise compile one per layout, 2-3 s each; the arithmetic is the same).
+        qd, r = np.ascontiguousarray(x["qd"]), np.ascontiguousarray(x["r"])
+        out = np.empty_like(qd)
         starts = [*np.flatnonzero(steps == 0.0), len(steps)]
         for lo, hi in zip(starts, starts[1:]):
-            out[lo:hi] = adapting_mixture_scores(x["qd"][lo:hi], x["r"][lo:hi], steps[lo:hi], self._stats0.copy(),
+            out[lo:hi] = adapting_mixture_scores(qd[lo:hi], r[lo:hi], steps[lo:hi], self._stats0.copy(),
                                                  self._packed0.copy(), self.threshold_, float(self.time_constant),
                                                  REG_COVAR)
         return out
