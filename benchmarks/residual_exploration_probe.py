@@ -2,7 +2,7 @@
 
     python benchmarks/residual_exploration_probe.py [--scenario hand] [--residual admittance] [--out DIR]
         [--timesteps 40000] [--critic-burn-in 10000] [--log-std -2] [--ent-coef 0.001]
-        [--registered-exploration] [--base-state]
+        [--registered-exploration] [--base-state] [--action-penalty 0.01]
 
 The registered recipe (``gmmcd train-reaction --residual BASE``) zeroes the correction's mean at the start, so the
 untrained agent acts as its base, but SAC's log standard deviation starts as initialised (about 1 before the tanh)
@@ -26,6 +26,15 @@ With ``--registered-exploration --base-state``, four runs sharing 2 cores (about
 -2.94 and obstacle -3.89, -3.88, -4.39 at 20k, 30k and 40k steps, against the registered recipe's run beside them
 (``--registered-exploration``) at -2.89, -3.05, -2.98 and -4.75, -4.27, -4.32: still below the bases, so the
 missing state is not why either (one training seed each; the curve's 8 episodes do not separate the two).
+
+``--action-penalty LAMBDA`` subtracts LAMBDA |a|^2 (a the correction, in its units of [-1, 1] per joint) from each
+training step's reward, so that the critic itself prices a correction and the actor leaves its base only where the
+critic expects a gain larger than that (residual policies with a penalty on the correction's size: Silver et al.,
+"Residual policy learning", 2018, discuss regularising the residual; the value is ours). The curve's returns are the
+unshaped task's. With the registered exploration it is the only change. 2026-12-25, ``--registered-exploration
+--action-penalty 0.01``, two runs sharing 2 cores (8.5 min each): hand on ``admittance`` -2.77 (the base) to -2.84,
+-2.96 and -2.93 at 20k, 30k and 40k steps; obstacle on ``stop`` -3.76 to -3.79, -3.91 and -4.06. They fall less far
+than the unpenalised runs, and still below their bases.
 """
 
 from __future__ import annotations
@@ -78,6 +87,18 @@ def observe_base_state() -> None:
                                                                                                wider)
 
 
+def penalise_corrections(weight: float) -> None:
+    """Patch the residual wrapper so that each step's reward loses ``weight`` |a|^2 (the ``--action-penalty`` probe);
+    the learning curve's episodes run on the raw react env, unshaped."""
+    step = residual.ResidualReaction.step
+
+    def penalised(self, action):
+        observation, reward, terminated, truncated, info = step(self, action)
+        return observation, reward - weight * float(np.square(action).sum()), terminated, truncated, info
+
+    residual.ResidualReaction.step = penalised
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="hand", choices=("obstacle", "hand", "clamp"))
@@ -88,12 +109,15 @@ def main() -> None:
     parser.add_argument("--ent-coef", type=float, default=0.001, help="SAC's fixed entropy coefficient")
     parser.add_argument("--registered-exploration", action="store_true", help="keep the registered recipe's")
     parser.add_argument("--base-state", action="store_true", help="the base's phase and estimate in the observation")
+    parser.add_argument("--action-penalty", type=float, default=0.0, help="reward - this x |correction|^2 in training")
     parser.add_argument("--out", type=Path, default=Path("out/residual-exploration"))
     args = parser.parse_args()
     import torch
 
     if args.base_state:
         observe_base_state()
+    if args.action_penalty:
+        penalise_corrections(args.action_penalty)
 
     build_model, algorithm = training._build_model, training._algorithm
 
@@ -109,7 +133,8 @@ def main() -> None:
         training._algorithm = lambda name: functools.partial(algorithm(name), ent_coef=args.ent_coef)
     torch.set_num_threads(1)
     # one directory per variant, so that runs of several variants under one --out keep each its own curve
-    variant = ("-registered" if args.registered_exploration else "-quiet") + ("-state" if args.base_state else "")
+    variant = (("-registered" if args.registered_exploration else "-quiet") + ("-state" if args.base_state else "")
+               + (f"-penalty{args.action_penalty:g}" if args.action_penalty else ""))
     out = args.out / f"{args.scenario}-{args.residual}{variant}"
     train(TrainingConfig(timesteps=args.timesteps, scenario=args.scenario, residual=args.residual,
                          critic_burn_in=args.critic_burn_in, env={"arm_seed": 0}), out, progress=False)
