@@ -1,6 +1,6 @@
 """How GMM-lp-release's two filters and its fast detector were chosen: on tuning arms, never on a test score.
 
-    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay | --step | --zero | --short]
+    python benchmarks/release_probe.py [--arms 900-915] [--jobs 0] [--lead | --decay | --step | --zero | --short | --onset]
 
 ``detectors.release.FastRelease`` scores min(z_slow, z_fast): a slow low-passed detector must see a contact for an
 alarm to start, and a fast one ends it. This runs bench-v2's protocol (the paper tier, its pushes, the observable
@@ -30,10 +30,18 @@ With ``--zero`` it runs GMM-lp-release and GMM-lp-decay beside the same free-dec
 the disturbance a free decay implies (``target="zero"``), at levels 4, 8, 16, 32 and 64. With ``--short`` it runs them
 beside the test with a first window of 6 or 4 ms before the 10, 20 and 40 ms ones, restarting at the present value
 (levels 4, 8 and 16 with 6 ms; 8 with 4 ms) or at zero (8, 16 and 32 with 6 ms; 16 with 4 ms).
+
+With ``--onset`` it runs GMM-lp-decay beside a fast onset (``FastOnset``): joint i's score is max(min(z_slow_i,
+z_fast_i), z_fast_i - margin), so that a contact the fast part alone sees by ``margin`` units above the slow part's
+need starts the alarm without waiting for the 50 ms filter; margins 1, 2, 4, 8 and 16. Its question: how much of the
+release rows' median delay (36 ms, against the GMM's 2 ms + 20 that issue 17 asks for) is the slow filter's? On arms
+900-915 (2026-12-25, 4 min with the rollouts cached): 0.46 % [32.5 ms], 0.45 [34.1], 0.45 [35.4], 0.45 [35.7], 0.45
+[35.7], against GMM-lp-decay's 0.45 [35.7]: 3 ms at most. The delay is the fast filter's and the observer's.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 from fp_after_push import Lead  # this script's directory is on the path
 
@@ -110,6 +118,28 @@ def short_window_candidates() -> dict[str, Detector]:
     return out
 
 
+class FastOnset(FreeDecayRelease):
+    """GMM-lp-decay whose fast part alone also starts an alarm, ``margin`` units above its own level (``--onset``)."""
+
+    def __init__(self, slow=None, fast=None, threshold: float | None = None, fit_quantile: float = 0.99,
+                 margin: float = 2.0):
+        super().__init__(slow, fast, threshold, fit_quantile)
+        self.margin = margin
+
+    def _combine(self, slow, fast):
+        (slow_median, slow_unit), (fast_median, fast_unit) = self.units_
+        z_slow, z_fast = (slow - slow_median) / slow_unit, (fast - fast_median) / fast_unit
+        return np.maximum(np.minimum(z_slow, z_fast), z_fast - self.margin)
+
+
+def onset_candidates() -> dict[str, Detector]:
+    """GMM-lp-decay and the fast onsets, by name."""
+    out: dict[str, Detector] = {"GMM-lp-decay": FreeDecayRelease()}
+    for margin in (1.0, 2.0, 4.0, 8.0, 16.0):
+        out[f"GMM-lp-decay, fast onset at {margin:g} units"] = FastOnset(margin=margin)
+    return out
+
+
 def candidates(lead: bool = False) -> dict[str, Detector]:
     """GMM-lp and the release detectors the module docstring lists, by name (``lead``: with the lead probes)."""
     out: dict[str, Detector] = {f"GMM-lp {tc * 1e3:.0f} ms": LowPassedGMM(time_constant=tc) for tc in SINGLE}
@@ -132,10 +162,10 @@ def candidates(lead: bool = False) -> dict[str, Detector]:
 
 
 def arm_rows(arm: ArmRuns, paths: dict, headline: str, lead: bool = False, decay: bool = False,
-             step: bool = False, zero: bool = False, short: bool = False) -> list[dict]:
+             step: bool = False, zero: bool = False, short: bool = False, onset: bool = False) -> list[dict]:
     """Every candidate's FP at 90 % TP and median delay on one arm (a worker's task)."""
-    chosen = (short_window_candidates() if short else zero_candidates() if zero else step_candidates() if step
-              else decay_candidates() if decay else candidates(lead))
+    chosen = (onset_candidates() if onset else short_window_candidates() if short else zero_candidates() if zero
+              else step_candidates() if step else decay_candidates() if decay else candidates(lead))
     return candidate_rows(arm, paths, headline, chosen)
 
 
@@ -148,12 +178,13 @@ def main() -> None:
     kind.add_argument("--step", action="store_true", help="instead, the candidates for GMM-lp-step")
     kind.add_argument("--zero", action="store_true", help="instead, the candidates for GMM-lp-zero")
     kind.add_argument("--short", action="store_true", help="instead, the free-decay test with a shorter first window")
+    kind.add_argument("--onset", action="store_true", help="instead, GMM-lp-decay with a fast onset")
     args = parser.parse_args()
     spec = tuning_spec(args.arms)
     arms = spec.arms()
     paths = ensure_rollouts([run for arm in arms for run in (*arm.fit, *arm.test)], rollout_cache(), args.jobs)
     per_arm = parallel_map(arm_rows, [(arm, paths, spec.headline, args.lead, args.decay, args.step, args.zero,
-                                          args.short)
+                                          args.short, args.onset)
                                          for arm in arms], args.jobs)
     print_over_arms(pd.DataFrame([row for rows in per_arm for row in rows]),
                     f"bench-v2's protocol on arms {list(args.arms)}: mean over arms (FP@TP90 on observable time)")
