@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from detectors.base import sample_steps
+from detectors.base import largest_joint_score, sample_steps
 from detectors.gmm import GMMDetector
 from gmmcd_env.core.signals import DETECTOR_SIGNALS
 from gmmcd_env.core.validation import check_number
@@ -65,6 +65,7 @@ class AdaptiveGMM(GMMDetector):
                                             w * second[:, 1, 1]])
         self._stats0 = stats
 
+    @largest_joint_score
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:
         """-log rho under the adapting mixtures, largest over joints, episode by episode in row order."""
         return self.joint_scores(data).max(axis=1)

@@ -8,7 +8,8 @@ A detector follows scikit-learn's conventions: the constructor only stores param
 larger meaning more likely a collision; online, ``reset()`` then ``update(obs, info)`` gives the
 same numbers step by step inside the control loop. ``joint_scores`` gives one number per row and
 joint, whose largest is ``score_samples``: which joint raised an alarm. It is optional for plug-in
-detectors.
+detectors. ``score_samples_with_joints`` gives both, scoring the frame once where the row score is the largest joint
+score by construction: what the leaderboard reads of a test run.
 
 ``score(data, y=None)`` is one number per data set, as scikit-learn's model selection expects of an
 estimator (``GridSearchCV`` maximises it): the ROC AUC of ``score_samples`` against the collision labels
@@ -119,6 +120,14 @@ def joint_indices(data: pd.DataFrame, prefixes: tuple[str, ...]) -> list[int]:
     return sorted(found or ())
 
 
+def largest_joint_score(method):
+    """Mark a ``score_samples`` that is ``self.joint_scores(data).max(axis=1)`` by construction (the protocol's rule),
+    so that ``Detector.score_samples_with_joints`` scores a frame once rather than twice. A subclass that overrides
+    the marked method scores rows its own way, and gets both scores from their own methods again."""
+    method.largest_joint_score = True
+    return method
+
+
 class Detector(BaseEstimator):
     """Base class. Subclasses set ``signals`` (the per-joint column prefixes they read) and
     implement ``_fit(x)`` and either ``_joint_scores(x)`` (n x joints; ``_score`` is then its max
@@ -173,6 +182,25 @@ class Detector(BaseEstimator):
         the largest of a row. Raises NotImplementedError for a detector that scores only whole rows."""
         self._check_fitted()
         return self._joint_scores(self._arrays(data))
+
+    def score_samples_with_joints(self, data: pd.DataFrame) -> tuple[np.ndarray, np.ndarray | None]:
+        """``score_samples(data)`` and ``joint_scores(data)`` (None for a detector that scores whole rows only): what
+        the leaderboard reads of a test run. One pass where the row score is the largest joint score by construction,
+        two otherwise; the same numbers either way."""
+        if self._row_score_is_largest_joint():
+            joints = self.joint_scores(data)
+            return joints.max(axis=1), joints
+        scores = self.score_samples(data)
+        try:
+            return scores, self.joint_scores(data)
+        except NotImplementedError:
+            return scores, None
+
+    def _row_score_is_largest_joint(self) -> bool:
+        cls = type(self)
+        if cls.score_samples is Detector.score_samples:  # _score over _joint_scores, unless a subclass changed either
+            return cls._score is Detector._score and cls.joint_scores is Detector.joint_scores
+        return getattr(cls.score_samples, "largest_joint_score", False)
 
     def predict(self, data: pd.DataFrame) -> np.ndarray:
         """The alarm of every row: score above ``threshold_``."""

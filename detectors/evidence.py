@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from detectors.base import sample_steps
+from detectors.base import largest_joint_score, sample_steps
 from detectors.gmr import GMRDetector
 from gmmcd_env.core.validation import check_number
 
@@ -60,6 +60,7 @@ class GMRCusum(GMRDetector):
         finally:
             del self._steps
 
+    @largest_joint_score
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:
         """The CUSUM statistic at every row, episode by episode in row order (needs ``t``; ``episode`` if several)."""
         return self.joint_scores(data).max(axis=1)

@@ -32,7 +32,13 @@ import numpy as np
 import pandas as pd
 from sklearn.base import clone
 
-from detectors.base import CollisionInFitDataWarning, Detector, UnfittedJointsWarning, shared_fits_key
+from detectors.base import (
+    CollisionInFitDataWarning,
+    Detector,
+    UnfittedJointsWarning,
+    largest_joint_score,
+    shared_fits_key,
+)
 from detectors.gmm import GMMDetector
 from detectors.smoothed import LowPassed, LowPassedGMM
 from gmmcd_env.core.signals import DETECTOR_SIGNALS
@@ -119,6 +125,7 @@ class FastRelease(Detector):
         """The slow detector's fits (GMM-lp's by default), the larger share: the fast filter's mixtures are its own."""
         return shared_fits_key(self._slow_detector())
 
+    @largest_joint_score
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:
         """The largest joint score of every row."""
         return self.joint_scores(data).max(axis=1)

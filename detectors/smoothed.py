@@ -108,6 +108,14 @@ class LowPassed(Detector):
         """The wrapped detector's joint scores of the low-passed ``data``."""
         return self._inner("joint_scores", data)
 
+    def score_samples_with_joints(self, data: pd.DataFrame) -> tuple[np.ndarray, np.ndarray | None]:
+        """Both of the wrapped detector's scores of the low-passed ``data``, the signals low-passed once."""
+        cls = type(self)
+        if (cls.score_samples is not LowPassed.score_samples or cls.joint_scores is not LowPassed.joint_scores
+                or not callable(getattr(self.detector_, "score_samples_with_joints", None))):
+            return super().score_samples_with_joints(data)
+        return self._inner("score_samples_with_joints", data)
+
     def _inner(self, method: str, data: pd.DataFrame) -> np.ndarray:
         """The wrapped detector's ``method`` on ``data`` with the fitted joints' signals low-passed."""
         self._check_fitted()

@@ -37,7 +37,14 @@ import pandas as pd
 from sklearn.ensemble import HistGradientBoostingClassifier
 from threadpoolctl import threadpool_limits
 
-from detectors.base import Detector, check_finite, collision_labels, joint_indices, sample_steps
+from detectors.base import (
+    Detector,
+    check_finite,
+    collision_labels,
+    joint_indices,
+    largest_joint_score,
+    sample_steps,
+)
 from detectors.smoothed import low_pass
 from gmmcd_env.core.durations import sample_durations
 
@@ -112,6 +119,7 @@ class BoostedClassifier(Detector):
         self.reset()
         return self
 
+    @largest_joint_score
     def score_samples(self, data: pd.DataFrame) -> np.ndarray:
         """The log-odds of a contact of the likeliest joint, at every row."""
         return self.joint_scores(data).max(axis=1)

@@ -93,11 +93,10 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
         model.fit(*supervised_training(labelled, fit, headline))
     else:
         model.fit(fit)
-    score = sample_scores(model, test)
+    score, per_joint = _test_scores(model, test)
     if score.shape != (len(test),):
         raise ValueError(f"{name}.score_samples returned shape {score.shape}, expected ({len(test)},)")
     weight = sample_durations(test["t"].to_numpy(), test["episode"].to_numpy() if "episode" in test else None)
-    per_joint = _joint_scores(model, test)
     counted, extra = _headline_rows(test, fit, headline, score, weight)
     if counted is not None:  # the headline, its threshold and its events on observable collision time only
         rows = counted.rows
@@ -151,6 +150,16 @@ def supervised_training(labelled: pd.DataFrame, fit: pd.DataFrame, headline: str
                       in_collision=False)
     data = pd.concat([labelled.assign(episode=episodes), free], ignore_index=True)
     return data, np.r_[positive, np.zeros(len(free), bool)], np.r_[weight, np.ones(len(free))]
+
+
+def _test_scores(model, test: pd.DataFrame) -> tuple[np.ndarray, np.ndarray | None]:
+    """The fitted model's row scores of ``test`` and its per-joint scores (None for one that scores the arm whole):
+    in one call for a ``detectors.base.Detector``, which scores the frame once where it can; a plug-in's through
+    ``score_samples`` (or its old per-row ``score``) and ``joint_scores``."""
+    if callable(getattr(model, "score_samples_with_joints", None)):
+        score, per_joint = model.score_samples_with_joints(test)
+        return np.asarray(score, dtype=float), None if per_joint is None else np.asarray(per_joint, dtype=float)
+    return sample_scores(model, test), _joint_scores(model, test)
 
 
 def _joint_scores(model, test: pd.DataFrame) -> np.ndarray | None:

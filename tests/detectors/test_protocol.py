@@ -16,6 +16,8 @@ from detectors import (
     GMRCusum,
     GMRDetector,
     IdentifiedFriction,
+    LowPassed,
+    LowPassedGMM,
     NominalFriction,
     TotalResidual,
 )
@@ -235,6 +237,47 @@ def adapting_the_slow_way(det, qd, r, dt):
                     c["w"] = c["w"] + eta * (g - c["w"])
                     c["mu"], c["second"] = moment_sum / c["w"], c["second"] / c["w"]
     return np.array(out)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_both_scores_in_one_call_are_each_methods_own(name, fitted, test_data):
+    """score_samples_with_joints (what the leaderboard reads, in one pass where it can) gives score_samples and
+    joint_scores bit for bit."""
+    det = fitted[name]
+    score, per_joint = det.score_samples_with_joints(test_data)
+    assert score.tobytes() == det.score_samples(test_data).tobytes()
+    assert per_joint.tobytes() == det.joint_scores(test_data).tobytes()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_registered_detector_scores_a_frame_once(name, fitted):
+    """The one pass applies to every registered row (through a low-pass wrapper, to the wrapped detector), so the
+    leaderboard computes no joint score twice."""
+    det = fitted[name]
+    inner = det.detector_ if isinstance(det, LowPassed) else det
+    assert inner._row_score_is_largest_joint()
+
+
+class _MeanOfJoints(GMMDetector):
+    """A plug-in whose row score is not the largest joint score."""
+
+    def score_samples(self, data):
+        return self.joint_scores(data).mean(axis=1)
+
+
+class _LowPassedMean(LowPassedGMM):
+    def score_samples(self, data):
+        return self.joint_scores(data).mean(axis=1)
+
+
+@pytest.mark.parametrize("plug_in", [_MeanOfJoints, _LowPassedMean])
+def test_a_subclass_that_scores_rows_its_own_way_keeps_its_row_score(plug_in, fit_data, test_data):
+    """A subclass overriding score_samples inherits no one-pass shortcut: both scores come from its own methods."""
+    det = plug_in(n_components=1) if plug_in is _MeanOfJoints else plug_in(GMMDetector(n_components=1))
+    det.fit(fit_data)
+    score, per_joint = det.score_samples_with_joints(test_data)
+    np.testing.assert_array_equal(score, per_joint.mean(axis=1))
+    assert not np.array_equal(score, per_joint.max(axis=1))
 
 
 @pytest.mark.parametrize("name", NAMES)
