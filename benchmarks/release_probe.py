@@ -127,9 +127,8 @@ class FastOnset(FreeDecayRelease):
         self.margin = margin
 
     def _combine(self, slow, fast):
-        (slow_median, slow_unit), (fast_median, fast_unit) = self.units_
-        z_slow, z_fast = (slow - slow_median) / slow_unit, (fast - fast_median) / fast_unit
-        return np.maximum(np.minimum(z_slow, z_fast), z_fast - self.margin)
+        fast_median, fast_unit = self.units_[1]
+        return np.maximum(super()._combine(slow, fast), (fast - fast_median) / fast_unit - self.margin)
 
 
 def onset_candidates() -> dict[str, Detector]:

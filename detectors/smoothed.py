@@ -116,7 +116,7 @@ class LowPassed(Detector):
             return super().score_samples_with_joints(data)
         return self._inner("score_samples_with_joints", data)
 
-    def _inner(self, method: str, data: pd.DataFrame) -> np.ndarray:
+    def _inner(self, method: str, data: pd.DataFrame) -> Any:
         """The wrapped detector's ``method`` on ``data`` with the fitted joints' signals low-passed."""
         self._check_fitted()
         self._check_frame(data)
