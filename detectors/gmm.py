@@ -146,15 +146,19 @@ class GMMDetector(Detector):
             self.cv_loglik_ = []
         for j in range(x["qd"].shape[1]):
             features = np.column_stack([x["qd"][rows, j], x["r"][rows, j]])
-            fits = [self._mixture(k, features) for k in candidates]
-            self.bic_.append(np.array([m.bic(features) for m in fits]))
+            fits, bics = zip(*(MIXTURES.fit_with_bic(self._unfitted(k), features) for k in candidates))
+            self.bic_.append(np.array(bics))
             if cv:
                 self.cv_loglik_.append(self._held_out_loglik(features, folds, candidates))
             self.mixtures_.append(fits[self._choice(j)])
 
+    def _unfitted(self, k: int) -> GaussianMixture:
+        """The mixture of K components that the rules fit."""
+        return GaussianMixture(k, covariance_type="full", random_state=self.random_state)
+
     def _mixture(self, k: int, features: np.ndarray) -> GaussianMixture:
         """K components fitted on ``features`` (through the cache)."""
-        return MIXTURES.fit(GaussianMixture(k, covariance_type="full", random_state=self.random_state), features)
+        return MIXTURES.fit(self._unfitted(k), features)
 
     def _held_out_loglik(self, features: np.ndarray, folds: np.ndarray, candidates: list[int]) -> np.ndarray:
         """(folds x candidates): each fold's mean log-likelihood per sample under each candidate

@@ -42,6 +42,7 @@ class MixtureCache:
         self.maxsize = maxsize
         self.hits = self.misses = 0
         self._table: OrderedDict[tuple, bytes] = OrderedDict()
+        self._bics: OrderedDict[tuple, float] = OrderedDict()
         self._lock = threading.Lock()
         self.directory: Path | None = None
 
@@ -87,6 +88,23 @@ class MixtureCache:
                 self._table.popitem(last=False)
         return fitted
 
+    def fit_with_bic(self, model: GaussianMixture, features: np.ndarray) -> tuple[GaussianMixture, float]:
+        """``fit``, and the fit's BIC on ``features``, which is kept with it: the GMM rows that share a fit also choose
+        among the same candidates, and scoring every candidate's BIC again on each one costs about a tenth of its EM."""
+        fitted = self.fit(model, features)
+        if not isinstance(model.random_state, (int, np.integer)):
+            return fitted, fitted.bic(features)
+        key = self._key(model, features)
+        with self._lock:
+            bic = self._bics.get(key)
+        if bic is None:
+            bic = fitted.bic(features)
+            with self._lock:
+                self._bics[key] = bic
+                while len(self._bics) > self.maxsize:
+                    self._bics.popitem(last=False)
+        return fitted, bic
+
     def _stored(self, key: tuple) -> Path | None:
         """The file of ``key``'s fit in ``directory`` (None: no directory)."""
         if self.directory is None:
@@ -120,6 +138,7 @@ class MixtureCache:
         """Forget every fit and reset the hit and miss counts."""
         with self._lock:
             self._table.clear()
+            self._bics.clear()
             self.hits = self.misses = 0
 
     def __len__(self) -> int:

@@ -48,6 +48,10 @@ class Evaluation:
         return {"detector": self.detector, "track": self.track, **self.summary}
 
 
+# The test columns that the headline's figures (ROC, events, breakdowns, alarm summary) read.
+SCORED_COLUMNS = ("t", "episode", "in_collision", "push_id", "push_kind", "push_target")
+
+
 def check_test_data(data: pd.DataFrame) -> None:
     """Clear errors for test data a ROC cannot be computed from."""
     missing = [c for c in REQUIRED if c not in data.columns]
@@ -100,7 +104,9 @@ def evaluate(name: str, detector, fit: pd.DataFrame, test: pd.DataFrame, headlin
     counted, extra = _headline_rows(test, fit, headline, score, weight)
     if counted is not None:  # the headline, its threshold and its events on observable collision time only
         rows = counted.rows
-        test, score, weight = test.assign(in_collision=counted.positive)[rows], score[rows], weight[rows]
+        # Only the columns the figures below read: filtering bench-v2's whole test frame costs 10x more.
+        scored = test[[column for column in test.columns if column in SCORED_COLUMNS]]
+        test, score, weight = scored.assign(in_collision=counted.positive)[rows], score[rows], weight[rows]
         per_joint = per_joint[rows] if per_joint is not None else None
     truth = test["in_collision"].to_numpy(bool)
     curve = roc(score, truth, weight)

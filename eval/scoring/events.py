@@ -20,21 +20,31 @@ from eval.scoring.metrics import detection_rates
 def push_events(data: pd.DataFrame, alarm: np.ndarray) -> pd.DataFrame:
     """One row per push that reached the ground-truth threshold: episode, push_id, kind, target,
     onset (s), detected, delay_ms (NaN if missed)."""
-    frame = pd.DataFrame({
-        "episode": data["episode"].to_numpy() if "episode" in data else np.zeros(len(data), int),
-        "push_id": data["push_id"].to_numpy(), "t": data["t"].to_numpy(dtype=float),
-        "truth": data["in_collision"].to_numpy(bool), "alarm": np.asarray(alarm, bool),
-        "kind": data["push_kind"].astype(str).to_numpy() if "push_kind" in data else "",
-        "target": data["push_target"].astype(str).to_numpy() if "push_target" in data else "",
-    })
-    rows = []
-    for (episode, push_id), g in frame[frame.truth & (frame.push_id >= 0)].groupby(["episode", "push_id"], sort=True):
-        onset = g.t.iloc[0]
-        hits = g.t[g.alarm.to_numpy()]
-        rows.append({"episode": episode, "push_id": int(push_id), "kind": g.kind.iloc[0], "target": g.target.iloc[0],
-                     "onset": onset, "detected": len(hits) > 0,
-                     "delay_ms": 1000.0 * (hits.iloc[0] - onset) if len(hits) else np.nan})
-    return pd.DataFrame(rows, columns=["episode", "push_id", "kind", "target", "onset", "detected", "delay_ms"])
+    columns = ["episode", "push_id", "kind", "target", "onset", "detected", "delay_ms"]
+    episode = data["episode"].to_numpy() if "episode" in data else np.zeros(len(data), int)
+    push_id, t = data["push_id"].to_numpy(), data["t"].to_numpy(dtype=float)
+    rows = np.flatnonzero(data["in_collision"].to_numpy(bool) & (push_id >= 0))
+    if not len(rows):
+        return pd.DataFrame([], columns=columns)
+    # Each push's samples in time order, pushes sorted by (episode, push_id): a push may dip below the threshold
+    # and rise again, so its samples need not be contiguous. Vectorised: a groupby with a row per push costs more
+    # than the scoring of a detector on bench-v2's 90 000 test rows.
+    rows = rows[np.lexsort((rows, push_id[rows], episode[rows]))]
+    key_changes = (np.diff(episode[rows]) != 0) | (np.diff(push_id[rows]) != 0)
+    first = rows[np.r_[True, key_changes]]
+    starts = np.flatnonzero(np.r_[True, key_changes])
+    alarmed = np.asarray(alarm, bool)[rows]
+    position = np.where(alarmed, np.arange(len(rows)), len(rows))
+    first_alarm = np.minimum.reduceat(position, starts)
+    ends = np.r_[starts[1:], len(rows)]
+    detected = first_alarm < ends
+    onset = t[first]
+    hit_time = t[rows[np.minimum(first_alarm, len(rows) - 1)]]
+    labels = {name: data[column].iloc[first].astype(str).to_numpy() if column in data else np.full(len(first), "")
+              for name, column in (("kind", "push_kind"), ("target", "push_target"))}
+    return pd.DataFrame({"episode": episode[first], "push_id": push_id[first].astype(int), **labels, "onset": onset,
+                         "detected": detected, "delay_ms": np.where(detected, 1000.0 * (hit_time - onset), np.nan)},
+                        columns=columns)
 
 
 def false_alarms_per_minute(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray) -> float:
@@ -51,11 +61,12 @@ def breakdown(data: pd.DataFrame, alarm: np.ndarray, weight: np.ndarray, events:
               by: str) -> pd.DataFrame:
     """TP rate (by duration), event recall and median delay per push ``kind`` or ``target``."""
     column = {"kind": "push_kind", "target": "push_target"}[by]
-    labels = data[column].astype(str).to_numpy()
-    truth, alarm = data["in_collision"].to_numpy(bool), np.asarray(alarm, bool)
+    truth = data["in_collision"].to_numpy(bool)
+    labels = data[column][truth].astype(str).to_numpy()  # collision rows only: the labels of the rest go unused
+    alarm, weight = np.asarray(alarm, bool)[truth], weight[truth]
     rows = []
-    for label in sorted(set(labels[truth])):
-        mine = truth & (labels == label)
+    for label in sorted(set(labels)):
+        mine = labels == label
         tp = weight[alarm & mine].sum() / weight[mine].sum()
         ev = events[events[by] == label]
         rows.append({by: label, "collision_s": float(weight[mine].sum()), "tp_rate": float(tp), "pushes": len(ev),

@@ -211,6 +211,22 @@ def test_rules_share_the_candidate_fits(bend_and_plain):
     assert (MIXTURES.hits, MIXTURES.misses) == (16, 8 + 3 * 8)
 
 
+def test_rules_share_the_candidates_bic(bend_and_plain, monkeypatch):
+    """The BIC of each candidate is scored once, with its fit: GMM-bic and GMM-cv after GMM score none again, and
+    their bic_ is scikit-learn's BIC of the same fit to the bit."""
+    data = frame(*bend_and_plain, episode=np.repeat([0, 1, 2], 500))
+    scored, bic = [], GaussianMixture.bic
+    monkeypatch.setattr(GaussianMixture, "bic", lambda self, x: scored.append(1) or bic(self, x))
+    MIXTURES.clear()
+    first = GMMDetector(max_components=4).fit(data)
+    assert len(scored) == 2 * 4
+    later = [GMMBic(max_components=4).fit(data), GMMCV(max_components=4).fit(data)]
+    assert len(scored) == 2 * 4
+    for det in (first, *later):
+        for j, x in enumerate(bend_and_plain):
+            np.testing.assert_array_equal(det.bic_[j], [bic(sklearn_mixture(k, x), x) for k in range(1, 5)])
+
+
 def test_cache_hands_out_copies():
     """Altering a mixture the cache returned (on a miss or a hit) leaves the cached fit as it was."""
     cache, x = MixtureCache(), np.random.default_rng(0).normal(size=(300, 2))

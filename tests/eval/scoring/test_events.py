@@ -61,6 +61,25 @@ def test_push_events_kept_per_episode_and_push_id():
     assert events.delay_ms.iloc[2] == pytest.approx(20.0, abs=1e-9)
 
 
+def test_push_events_of_a_push_that_dips_below_the_threshold():
+    """A push whose force dips below the threshold and rises again is one event: its onset is its first sample
+    above it, and an alarm in its second stretch detects it, timed from that onset; a later push with a lower id
+    sorts first."""
+    data = _timeline()
+    data.loc[10:20, ["in_collision", "push_id"]] = [True, 1]
+    data.loc[21:29, "push_id"] = 1  # below the threshold
+    data.loc[30:35, ["in_collision", "push_id"]] = [True, 1]
+    data.loc[50:60, ["in_collision", "push_id"]] = [True, 0]
+    alarm = np.zeros(len(data), bool)
+    alarm[25:33] = True  # off during the dip's start, on from sample 25: the first hit is sample 30
+    events = push_events(data, alarm)
+    assert list(events.push_id) == [0, 1]
+    assert list(events.detected) == [False, True]
+    assert events.onset.tolist() == pytest.approx([0.50, 0.10])
+    assert events.delay_ms.iloc[1] == pytest.approx(200.0, abs=1e-9)
+    assert np.isnan(events.delay_ms.iloc[0])
+
+
 def test_push_events_ignore_pushes_below_ground_truth():
     """A push that never reached the ground-truth threshold yields no event."""
     data = _timeline()
