@@ -35,6 +35,8 @@ MIN_ARMS_TO_RANK = 8  # below this many arms the table says it cannot rank (see 
 # Fewer arms to evaluate than this many per worker: each arm's detectors are split into jobs (evaluation_groups).
 # With 3 arms on 2 workers (the quick benchmark) whole arms leave one worker idle for the third arm's fits.
 ARMS_PER_WORKER_TO_SPLIT = 2
+# More arms: the last this many of each worker are still split, so that no worker ends on a whole arm alone.
+TAIL_ARMS_PER_WORKER_TO_SPLIT = 1
 
 
 def spread(values: pd.Series) -> float:
@@ -224,6 +226,22 @@ def evaluation_groups(detectors: Sequence[tuple]) -> list[list[tuple]]:
     return parts
 
 
+def evaluation_jobs(todo: Sequence[tuple[ArmRuns, list[tuple]]], workers: int) -> list[tuple[ArmRuns, list[tuple]]]:
+    """The (arm, its detectors' items) to evaluate as (arm, items) jobs for ``workers``, in the order they run.
+    Few arms for the workers: each arm's detectors in groups of their own (``evaluation_groups``), so that no
+    worker waits idle while another fits a whole arm. Many arms: one job per arm, which loads its data once,
+    except the last ``TAIL_ARMS_PER_WORKER_TO_SPLIT`` of each worker, split so that the workers finish together
+    (a whole bench-v2 arm is about 20 s of fits). Placing work changes no evaluation."""
+    if workers <= 1:
+        split_from = len(todo)
+    elif len(todo) < ARMS_PER_WORKER_TO_SPLIT * workers:
+        split_from = 0
+    else:
+        split_from = len(todo) - TAIL_ARMS_PER_WORKER_TO_SPLIT * workers
+    return [(arm, group) for i, (arm, items) in enumerate(todo)
+            for group in (evaluation_groups(items) if i >= split_from else [items])]
+
+
 def _evaluate_arm(arm: ArmRuns, paths: dict[Run, Path], detectors: Sequence[tuple[str, object, Path | None]],
                   headline: str = "all", mixtures: Path | None = None) -> list[Evaluation]:
     """Each (name, detector, cache file or None) of ``detectors`` on one arm: a unit of work for the workers; the
@@ -271,12 +289,8 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
                 missing.append((name, detector, path))
         if missing:
             todo.append((arm, missing))
-    # Few arms for the workers: each arm's detectors in groups of their own (see evaluation_groups), so that no
-    # worker waits idle while another fits a whole arm; many arms: one job per arm, which loads its data once.
-    workers = jobs or os.cpu_count() or 1
-    split = workers > 1 and len(todo) < ARMS_PER_WORKER_TO_SPLIT * workers
-    work = [(arm, paths, group, spec.headline, Path(cache) / "mixtures") for arm, missing in todo
-            for group in (evaluation_groups(missing) if split else [missing])]
+    work = [(arm, paths, group, spec.headline, Path(cache) / "mixtures")
+            for arm, group in evaluation_jobs(todo, jobs or os.cpu_count() or 1)]
     with tqdm(total=len(work), desc=f"evaluations ({len(todo)} arms x {len(detectors)} detectors, in {len(work)} jobs)",
               disable=not progress, leave=False) as bar:
         for (arm, *_), arm_evaluations in zip(work, parallel_map(_evaluate_arm, work, jobs, backend, bar.update)):

@@ -86,8 +86,16 @@ def ensure_rollouts(runs: list[Run], cache: Path, jobs: int = 0, progress: Calla
         elif (problem := rollout_problem(path)) is not None:
             warnings.warn(f"rollout cache: {path} {problem}; simulating it again", CacheWarning, stacklevel=2)
             missing.append(run)
+    # The longest runs first, so that the workers end on short ones together (bench-v2: an arm's 180 s test run last
+    # would leave the other worker idle for most of its 10 s); which worker simulates a run changes none of its bits.
+    missing.sort(key=simulated_seconds, reverse=True)
     parallel_map(_simulate, [(run, paths[run]) for run in missing], jobs, backend, progress)
     return paths
+
+
+def simulated_seconds(run: Run) -> float:
+    """How long ``run`` simulates (0 if its env sets no ``episode_seconds``): what its rollout costs."""
+    return run.episodes * float(dict(run.env).get("episode_seconds", 0.0))
 
 
 def arm_frames(arms: list[ArmRuns], cache: Path,

@@ -114,3 +114,17 @@ def test_the_leaderboard_keeps_its_mixtures_in_its_cache(tmp_path):
 
     run_leaderboard(TINY, [load_detector("GMM")], cache=tmp_path, jobs=1, progress=False)
     assert len(list((tmp_path / "mixtures").glob("*.pickle"))) > 0 and MIXTURES.directory is None
+
+
+def test_missing_rollouts_are_simulated_longest_first(tmp_path, monkeypatch):
+    """The workers get the missing runs longest first (bench-v2: each arm's test run before its fitting runs), so
+    that none ends the phase on a long run alone; runs of the same length keep their order."""
+    from eval.bench.specs import BENCHMARKS
+
+    arms = BENCHMARKS["bench-v2"].arms()[:2]
+    runs = [run for arm in arms for run in (*arm.fit, *arm.test)]
+    order = []
+    monkeypatch.setattr(eval.bench.rollouts, "parallel_map", lambda fn, tasks, *args: order.extend(r for r, _ in tasks))
+    eval.bench.rollouts.ensure_rollouts(runs, tmp_path)
+    assert order == [arms[0].test[0], arms[1].test[0], *arms[0].fit, *arms[1].fit]
+    assert [eval.bench.rollouts.simulated_seconds(run) for run in order] == [180.0] * 2 + [40.0] * 6

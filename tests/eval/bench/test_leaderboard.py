@@ -91,6 +91,25 @@ def test_evaluation_groups_keep_shared_fits_together():
     assert evaluation_groups([]) == []
 
 
+def test_evaluation_jobs_split_few_arms_and_the_workers_last_ones():
+    """Fewer arms than two per worker: every arm in its groups; more: whole arms, then each worker's last arm in
+    groups; one worker: whole arms only. Every (arm, detector) is in exactly one job, in the arms' order."""
+    from detectors import REGISTRY
+    from eval.bench.leaderboard import evaluation_groups, evaluation_jobs
+
+    items = [(name, cls(), None) for name, cls in REGISTRY.items()]
+    groups = len(evaluation_groups(items))
+    assert groups > 1
+    for arms, workers, whole in ((3, 2, 0), (5, 2, 3), (8, 3, 5), (5, 1, 5)):
+        todo = [(arm, items) for arm in range(arms)]
+        jobs = evaluation_jobs(todo, workers)
+        assert len(jobs) == whole + (arms - whole) * groups
+        assert all(len(group) == len(items) for _, group in jobs[:whole])
+        assert [arm for arm, _ in jobs] == sorted(arm for arm, _ in jobs)
+        placed = sorted((arm, name) for arm, group in jobs for name, *_ in group)
+        assert placed == sorted((arm, name) for arm in range(arms) for name, *_ in items)
+
+
 def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypatch):
     """An arm evaluated in groups on two workers gives, to the last bit, the table of the arm evaluated whole."""
     import shutil
@@ -101,6 +120,7 @@ def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypat
     tables = {}
     for split, per_worker in (("groups", leaderboard.ARMS_PER_WORKER_TO_SPLIT), ("whole", 0)):
         monkeypatch.setattr(leaderboard, "ARMS_PER_WORKER_TO_SPLIT", per_worker)
+        monkeypatch.setattr(leaderboard, "TAIL_ARMS_PER_WORKER_TO_SPLIT", per_worker)
         copy = tmp_path / split
         shutil.copytree(cache, copy, ignore=shutil.ignore_patterns("evaluations"))  # the rollouts, no evaluation
         tables[split] = run_leaderboard(TINY, detectors, cache=copy, jobs=2, progress=False).table()
