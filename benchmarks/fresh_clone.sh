@@ -43,5 +43,7 @@ timed "make test" make test
 grep -E "passed|failed" "$log" | tail -1
 if [ "$full" = 1 ]; then
     timed "make leaderboard-full, cold" make leaderboard-full
+    grep -o "(rollouts .*)" "$log" | tail -1 | sed 's/^/    phases: /'
     timed "make leaderboard-full, fully cached" make leaderboard-full
+    grep -o "(rollouts .*)" "$log" | tail -1 | sed 's/^/    phases: /'
 fi

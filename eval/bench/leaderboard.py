@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import time
 import warnings
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
@@ -56,6 +57,8 @@ class LeaderboardResult:
     arms: tuple[ArmRuns, ...] = ()
     paths: dict[Run, Path] = field(default_factory=dict)
     tier: str | None = None  # the hardware tier, when the benchmark names one: the tables then carry it
+    # wall seconds of the run's phases ("rollouts", "evaluations"), for the time a reader can check; not compared
+    seconds: dict[str, float] = field(default_factory=dict, compare=False)
 
     @property
     def detectors(self) -> list[str]:
@@ -273,8 +276,11 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
                          f"{supervised} learn from")
     arms = spec.arms()
     runs = [run for arm in arms for run in (*arm.fit, *arm.test, *(arm.labelled if supervised else ()))]
+    start = time.perf_counter()
     with tqdm(total=len(runs), desc="rollouts (cached ones are instant)", disable=not progress, leave=False) as bar:
         paths = ensure_rollouts(runs, cache, jobs, progress=bar.update, backend=backend)
+    seconds = {"rollouts": time.perf_counter() - start}
+    start = time.perf_counter()
     store = Path(cache) / "evaluations"
     store.mkdir(parents=True, exist_ok=True)
     found, todo = {}, []
@@ -296,4 +302,5 @@ def run_leaderboard(spec: BenchmarkSpec, detectors: Sequence[tuple[str, object]]
         for (arm, *_), arm_evaluations in zip(work, parallel_map(_evaluate_arm, work, jobs, backend, bar.update)):
             found.update({(ev.detector, arm.arm_seed): ev for ev in arm_evaluations})
     evaluations = {(name, arm.arm_seed): found[(name, arm.arm_seed)] for arm in arms for name, _ in detectors}
-    return LeaderboardResult(spec.name, spec.describe(), evaluations, tuple(arms), paths, spec.env.get("tier"))
+    seconds["evaluations"] = time.perf_counter() - start
+    return LeaderboardResult(spec.name, spec.describe(), evaluations, tuple(arms), paths, spec.env.get("tier"), seconds)

@@ -42,10 +42,14 @@ def leaderboard_command(args: argparse.Namespace) -> int:
     cache = checked_cache(args)
     result = run_leaderboard(spec, detectors, cache, jobs=args.jobs, progress=not args.no_progress,
                              backend=args.backend)
+    written = time.perf_counter()
     files = write_outputs(result, args.out, args.force, jobs=args.jobs, figures=cache / "figures")
     print(f"{result.description}\n")
     print(markdown_table(result.table(), can_rank=result.can_rank))
-    print(f"\nwrote {', '.join(str(p) for p in files.values())} and ROC plots in {time.perf_counter() - start:.0f} s")
+    phases = ", ".join(f"{phase} {seconds:.1f} s" for phase, seconds in
+                       {**result.seconds, "outputs": time.perf_counter() - written}.items())
+    print(f"\nwrote {', '.join(str(p) for p in files.values())} and ROC plots in {time.perf_counter() - start:.0f} s "
+          f"({phases})")
     return 0
 
 

@@ -1,5 +1,6 @@
 """`gmmcd leaderboard` and `gmmcd figures --paper` on a tiny benchmark."""
 
+import re
 import textwrap
 
 import pandas as pd
@@ -37,7 +38,12 @@ def test_cli_leaderboard(result, cache, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(eval.bench.specs.BENCHMARKS, "tiny", TINY)
     out = tmp_path / "out"
     assert _cli_leaderboard(out, cache, "TR") == 0
-    assert "TR" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "TR" in printed
+    phases = re.search(r"\(rollouts ([0-9.]+) s, evaluations ([0-9.]+) s, outputs ([0-9.]+) s\)$", printed.strip())
+    total = re.search(r"ROC plots in ([0-9]+) s", printed)
+    assert phases and total, printed[-300:]  # the run's phases, each timed, within its whole time
+    assert sum(float(x) for x in phases.groups()) <= float(total.group(1)) + 1.0
     for name in ("leaderboard.csv", "leaderboard.md", "report.html", "roc_all.png", "roc_tr.png"):
         assert (out / name).exists(), name
     csv = pd.read_csv(out / "leaderboard.csv")
