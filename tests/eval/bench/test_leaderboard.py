@@ -118,9 +118,10 @@ def test_split_arms_give_the_same_leaderboard(result, cache, tmp_path, monkeypat
 
     detectors = [load_detector(name) for name in ("TR", "GMM", "GMM-bic")]  # two groups: TR, and the GMMs' shared fits
     tables = {}
-    for split, per_worker in (("groups", leaderboard.ARMS_PER_WORKER_TO_SPLIT), ("whole", 0)):
-        monkeypatch.setattr(leaderboard, "ARMS_PER_WORKER_TO_SPLIT", per_worker)
-        monkeypatch.setattr(leaderboard, "TAIL_ARMS_PER_WORKER_TO_SPLIT", per_worker)
+    whole = {"ARMS_PER_WORKER_TO_SPLIT": 0, "TAIL_ARMS_PER_WORKER_TO_SPLIT": 0}
+    for split, settings in (("groups", {}), ("whole", whole)):
+        for name, value in settings.items():
+            monkeypatch.setattr(leaderboard, name, value)
         copy = tmp_path / split
         shutil.copytree(cache, copy, ignore=shutil.ignore_patterns("evaluations"))  # the rollouts, no evaluation
         tables[split] = run_leaderboard(TINY, detectors, cache=copy, jobs=2, progress=False).table()
