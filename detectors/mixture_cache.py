@@ -57,9 +57,12 @@ class MixtureCache:
 
     def fit(self, model: GaussianMixture, features: np.ndarray) -> GaussianMixture:
         """``model`` fitted on ``features``: a copy of the cached fit if there is one, else ``model.fit(features)``."""
-        if not isinstance(model.random_state, (int, np.integer)):
+        if not self._cacheable(model):
             return model.fit(features)
-        key = self._key(model, features)
+        return self._fit(model, features, self._key(model, features))
+
+    def _fit(self, model: GaussianMixture, features: np.ndarray, key: tuple) -> GaussianMixture:
+        """``fit`` of a cacheable ``model``, whose key is ``key``."""
         stored = self._stored(key)
         with self._lock:
             blob = self._table.get(key)
@@ -91,10 +94,11 @@ class MixtureCache:
     def fit_with_bic(self, model: GaussianMixture, features: np.ndarray) -> tuple[GaussianMixture, float]:
         """``fit``, and the fit's BIC on ``features``, which is kept with it: the GMM rows that share a fit also choose
         among the same candidates, and scoring every candidate's BIC again on each one costs about a tenth of its EM."""
-        fitted = self.fit(model, features)
-        if not isinstance(model.random_state, (int, np.integer)):
+        if not self._cacheable(model):
+            fitted = model.fit(features)
             return fitted, fitted.bic(features)
-        key = self._key(model, features)
+        key = self._key(model, features)  # hashed once for the fit and its BIC
+        fitted = self._fit(model, features, key)
         with self._lock:
             bic = self._bics.get(key)
         if bic is None:
@@ -104,6 +108,11 @@ class MixtureCache:
                 while len(self._bics) > self.maxsize:
                     self._bics.popitem(last=False)
         return fitted, bic
+
+    @staticmethod
+    def _cacheable(model: GaussianMixture) -> bool:
+        """Whether ``model``'s fit is the same every time: EM is deterministic for an int random_state only."""
+        return isinstance(model.random_state, (int, np.integer))
 
     def _stored(self, key: tuple) -> Path | None:
         """The file of ``key``'s fit in ``directory`` (None: no directory)."""
