@@ -23,10 +23,9 @@ import pandas as pd
 
 from eval.cli.common import seed_list
 from eval.reaction.episodes import run_episode
-from eval.reaction.evaluation import iqm_intervals, probability_of_improvement
+from eval.reaction.evaluation import iqm_intervals, paired_difference, probability_of_improvement
 from eval.reaction.policy_search import FAMILY_CONSTANTS, build, search
 from eval.reaction.training import TrainingConfig
-from eval.stats import mean_ci
 from gmmcd_env import REACT_ENV_ID
 
 
@@ -73,15 +72,14 @@ def main() -> None:
     parts += [episodes(make, args.family, kwargs, args.arm_seeds, args.seeds, "learnt").assign(train_seed=train_seed)
               for train_seed, kwargs in learnt.items()]
     frame = pd.concat(parts, ignore_index=True).assign(scenario=args.scenario)
-    per_episode = frame.groupby(["policy", "arm_seed", "seed"])[["return", "peak_force_n", "success"]].mean()
+    means = frame.groupby("policy")[["return", "peak_force_n", "success"]].mean()
     print(f"\nunseen arms {args.arm_seeds}, seeds {args.seeds[0]}-{args.seeds[-1]}, learnt pooled over training seeds "
           f"{args.train_seeds} (each episode's mean over them):")
     for metric, against in (("return", args.family), ("success", args.family), ("peak_force_n", args.family),
                             ("peak_force_n", "stop")):
-        a, b = per_episode.loc["learnt", metric], per_episode.loc[against, metric]
-        mean, low, high = mean_ci((a - b).to_numpy(dtype=float))
-        print(f"  {metric}: {against} {b.mean():.3f}, learnt {a.mean():.3f}, learnt - {against} {mean:+.3f} "
-              f"[{low:+.3f}, {high:+.3f}]")
+        d = paired_difference(frame, args.scenario, "learnt", against, metric)
+        print(f"  {metric}: {against} {means.loc[against, metric]:.3f}, learnt {means.loc['learnt', metric]:.3f}, "
+              f"learnt - {against} {d['mean_diff']:+.3f} [{d['ci_low']:+.3f}, {d['ci_high']:+.3f}]")
     iqm = iqm_intervals(frame, "return").set_index("policy")
     print("  IQM return: " + ", ".join(f"{p} {r.iqm:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}]" for p, r in iqm.iterrows()))
     poi = probability_of_improvement(frame, args.scenario, "learnt", args.family)
